@@ -1,0 +1,88 @@
+"""The catching task's settings, in one dataclass (every threshold is defined here, once)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+LAUNCH_MODES = ("drop", "throw_x", "throw")
+
+
+@dataclass
+class LaunchConfig:
+    """Where and how the object is launched, relative to the palm at reset.
+
+    The landing point (where the object's centre would cross the palm's height if nothing stopped it)
+    is sampled in an annulus around the palm centre, so a still hand misses most launches:
+    ``landing_radius`` = (min, max) metres. ``height`` = drop height of the object centre above the
+    palm (m). ``speed`` = horizontal launch speed (m/s) for the throw modes; ``drop`` ignores it.
+    ``throw_x`` throws along +-x (the paper's x-axis case); ``throw`` from any horizontal direction.
+    """
+
+    mode: str = "throw"
+    landing_radius: tuple[float, float] = (0.06, 0.13)
+    height: tuple[float, float] = (0.22, 0.40)
+    speed: tuple[float, float] = (0.4, 1.0)
+    spin: float = 3.0            # max initial angular speed per axis (rad/s)
+    position_noise: float = 0.01  # the paper's posNoise (m), added to the start position
+
+
+@dataclass
+class RandomizationConfig:
+    """Per-episode domain randomisation (the paper's Appendix table). Scales are uniform ranges."""
+
+    enabled: bool = True
+    object_mass_scale: tuple[float, float] = (0.5, 1.5)
+    hand_mass_scale: tuple[float, float] = (0.5, 1.5)
+    friction_scale: tuple[float, float] = (0.7, 1.3)
+    object_scale: tuple[float, float] = (0.95, 1.05)
+    joint_position_noise: float = 0.2  # the paper's dofPosRandom (rad), clipped to joint ranges
+
+
+@dataclass
+class SuccessConfig:
+    """Success / drop definitions (documented in README: 'Success and drop').
+
+    success: over each of the final ``hold_steps`` control steps the object touches the hand and its
+    centre is within ``tolerance`` of the palm site (the paper's successTolerance = 0.1 m), and it
+    was never dropped. drop: the object centre falls ``drop_below`` metres below the palm's height
+    at reset, or it touches the floor; the episode then terminates.
+    """
+
+    tolerance: float = 0.10
+    hold_steps: int = 10
+    drop_below: float = 0.10
+
+
+@dataclass
+class CatchConfig:
+    hand: str = "shadow"
+    object: str = "ball"
+    episode_steps: int = 50          # the paper's episodeLength (60 Hz -> 0.83 s)
+    control_hz: int = 60
+    physics_dt: float = 1.0 / 300.0  # 5 physics substeps per control step
+    point_cloud: bool = True
+    n_points: int = 1300
+    launch: LaunchConfig = field(default_factory=LaunchConfig)
+    randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
+    success: SuccessConfig = field(default_factory=SuccessConfig)
+    render_width: int = 320
+    render_height: int = 240
+
+    def __post_init__(self) -> None:
+        if self.launch.mode not in LAUNCH_MODES:
+            raise ValueError(f"launch.mode={self.launch.mode!r}; expected one of {LAUNCH_MODES}")
+        steps = self.control_hz * self.physics_dt
+        n_sub = round(1.0 / steps)
+        if n_sub < 1 or abs(n_sub * steps - 1.0) > 1e-6:
+            raise ValueError(
+                f"physics_dt={self.physics_dt} must divide the control period 1/{self.control_hz} s"
+            )
+        if self.episode_steps <= self.success.hold_steps:
+            raise ValueError(
+                f"episode_steps={self.episode_steps} must exceed success.hold_steps={self.success.hold_steps}"
+            )
+        if self.n_points < 1:
+            raise ValueError(f"n_points={self.n_points}; expected a positive integer (paper: 1300)")
+
+    @property
+    def substeps(self) -> int:
+        return round(1.0 / (self.control_hz * self.physics_dt))

@@ -1,0 +1,81 @@
+"""LeRobot env type ``telecatch``: ``lerobot-eval --env.type=telecatch --env.hand=shadow --env.object=teapot``.
+
+Observation keys map onto LeRobot's names: ``agent_pos`` -> ``observation.state``,
+``environment_state`` -> ``observation.environment_state``, ``point_cloud`` ->
+``observation.point_cloud`` (LeRobot's ``preprocess_observation`` handles the last one generically).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import FeatureType, PolicyFeature
+from lerobot.envs.configs import EnvConfig
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
+
+from .catch_env import ENV_STATE_DIM
+from .hands import get_hand
+
+OBS_POINT_CLOUD = "observation.point_cloud"
+
+
+
+def hand_sizes(hand: str) -> tuple[int, int]:
+    """(action dim, state dim) of a hand, from its compiled scene (cached)."""
+    if hand not in _SIZES_CACHE:
+        from .catch_env import make_config
+        from .scene import build_scene
+
+        get_hand(hand)  # a clear error for an unknown hand name
+        model, idx = build_scene(make_config(hand=hand, object="ball"))
+        _SIZES_CACHE[hand] = (model.nu, 6 + len(idx.hand_qpos))
+    return _SIZES_CACHE[hand]
+
+
+_SIZES_CACHE: dict[str, tuple[int, int]] = {}
+
+
+@EnvConfig.register_subclass("telecatch")
+@dataclass
+class TelecatchEnvConfig(EnvConfig):
+    task: str | None = "Catch-v0"
+    fps: int = 60
+    hand: str = "shadow"
+    object: str = "ball"
+    launch_mode: str = "throw"
+    episode_length: int = 50
+    point_cloud: bool = True
+    randomize: bool = True
+    render_mode: str = "rgb_array"
+    features: dict[str, PolicyFeature] = field(default_factory=dict)
+    features_map: dict[str, str] = field(
+        default_factory=lambda: {
+            ACTION: ACTION,
+            "agent_pos": OBS_STATE,
+            "environment_state": OBS_ENV_STATE,
+            "point_cloud": OBS_POINT_CLOUD,
+        }
+    )
+
+    def __post_init__(self):
+        n_action, n_state = hand_sizes(self.hand)
+        self.features.setdefault(ACTION, PolicyFeature(type=FeatureType.ACTION, shape=(n_action,)))
+        self.features.setdefault("agent_pos", PolicyFeature(type=FeatureType.STATE, shape=(n_state,)))
+        self.features.setdefault("environment_state", PolicyFeature(type=FeatureType.ENV, shape=(ENV_STATE_DIM,)))
+        if self.point_cloud:
+            self.features.setdefault("point_cloud", PolicyFeature(type=FeatureType.STATE, shape=(1300, 3)))
+
+    @property
+    def package_name(self) -> str:
+        return "lerobot_env_telecatch"
+
+    @property
+    def gym_kwargs(self) -> dict:
+        return {
+            "hand": self.hand,
+            "object": self.object,
+            "launch_mode": self.launch_mode,
+            "episode_steps": self.episode_length,
+            "point_cloud": self.point_cloud,
+            "randomize": self.randomize,
+            "render_mode": self.render_mode,
+        }

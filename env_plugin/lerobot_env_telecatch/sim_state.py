@@ -1,0 +1,92 @@
+"""Readers of the simulation state (world frame, SI units). No side effects on the simulation."""
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from .scene import SceneIndex
+
+
+def object_pos(data: mujoco.MjData, idx: SceneIndex) -> np.ndarray:  # (3,)
+    return data.qpos[idx.object_qpos: idx.object_qpos + 3].copy()
+
+
+def object_quat(data: mujoco.MjData, idx: SceneIndex) -> np.ndarray:  # (4,) w, x, y, z
+    return data.qpos[idx.object_qpos + 3: idx.object_qpos + 7].copy()
+
+
+def object_lin_vel(data: mujoco.MjData, idx: SceneIndex) -> np.ndarray:  # (3,) world frame
+    return data.qvel[idx.object_dof: idx.object_dof + 3].copy()
+
+
+def object_ang_vel(data: mujoco.MjData, idx: SceneIndex) -> np.ndarray:  # (3,) world frame
+    local = data.qvel[idx.object_dof + 3: idx.object_dof + 6]  # free-joint angular velocity is local
+    return data.xmat[idx.object_body].reshape(3, 3) @ local
+
+
+def palm_pos(data: mujoco.MjData, idx: SceneIndex) -> np.ndarray:  # (3,)
+    return data.site_xpos[idx.palm_site].copy()
+
+
+def palm_normal(data: mujoco.MjData, idx: SceneIndex) -> np.ndarray:  # (3,) unit
+    """The palm's outward normal: the base's +z axis (hands are mounted palm-up on the base)."""
+    base = idx.hand_bodies[0]
+    return data.xmat[base].reshape(3, 3)[:, 2].copy()
+
+
+def fingertip_pos(data: mujoco.MjData, idx: SceneIndex) -> np.ndarray:  # (5, 3)
+    return data.site_xpos[idx.fingertip_sites].copy()
+
+
+def fingertip_vel(model: mujoco.MjModel, data: mujoco.MjData, idx: SceneIndex) -> tuple[np.ndarray, np.ndarray]:
+    """Linear and angular velocity of each fingertip site, world frame: two (5, 3) arrays."""
+    lin = np.empty((len(idx.fingertip_sites), 3))
+    ang = np.empty_like(lin)
+    res = np.empty(6)
+    for i, site in enumerate(idx.fingertip_sites):
+        mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, int(site), res, 0)
+        ang[i], lin[i] = res[:3], res[3:]
+    return lin, ang
+
+
+def base_qpos(data: mujoco.MjData, idx: SceneIndex) -> np.ndarray:  # (6,)
+    return data.qpos[idx.base_qpos].copy()
+
+
+def hand_qpos(data: mujoco.MjData, idx: SceneIndex) -> np.ndarray:  # (J,)
+    return data.qpos[idx.hand_qpos].copy()
+
+
+def hand_qvel(data: mujoco.MjData, idx: SceneIndex) -> np.ndarray:  # (J,)
+    return data.qvel[idx.hand_dof].copy()
+
+
+def hand_actuator_force(data: mujoco.MjData) -> np.ndarray:  # (A,) finger actuators only
+    from .scene import N_BASE
+
+    return data.actuator_force[N_BASE:].copy()
+
+
+def hand_actuator_vel(data: mujoco.MjData) -> np.ndarray:  # (A,)
+    from .scene import N_BASE
+
+    return data.actuator_velocity[N_BASE:].copy()
+
+
+def contacts(data: mujoco.MjData, idx: SceneIndex) -> tuple[int, bool]:
+    """(number of hand-object contacts, whether the object touches the floor)."""
+    n_hand, on_floor = 0, False
+    obj_geoms = idx.object_geoms
+    for c in data.contact[: data.ncon]:
+        g1, g2 = c.geom1, c.geom2
+        if g1 in obj_geoms:
+            other = g2
+        elif g2 in obj_geoms:
+            other = g1
+        else:
+            continue
+        if other == idx.floor_geom:
+            on_floor = True
+        elif idx.hand_geom_mask[other]:
+            n_hand += 1
+    return n_hand, on_floor

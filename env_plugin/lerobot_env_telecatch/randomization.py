@@ -69,12 +69,14 @@ class NominalParams:
     geom_pos: np.ndarray
     geom_rbound: np.ndarray
     geom_aabb: np.ndarray
+    body_ipos: np.ndarray
+    bvh_aabb: np.ndarray
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel) -> "NominalParams":
         return cls(model.body_mass.copy(), model.body_inertia.copy(), model.geom_friction.copy(),
                    model.geom_size.copy(), model.geom_pos.copy(), model.geom_rbound.copy(),
-                   model.geom_aabb.copy())
+                   model.geom_aabb.copy(), model.body_ipos.copy(), model.bvh_aabb.copy())
 
 
 @dataclass(frozen=True)
@@ -105,7 +107,10 @@ def apply_episode_params(model: mujoco.MjModel, nominal: NominalParams, idx: Sce
     model.geom_pos[:] = nominal.geom_pos
     model.geom_rbound[:] = nominal.geom_rbound
     model.geom_aabb[:] = nominal.geom_aabb
+    model.body_ipos[:] = nominal.body_ipos
+    model.bvh_aabb[:] = nominal.bvh_aabb
     s = p.object_scale
+    b = idx.object_body
     og = idx.object_geoms
     primitive = og[model.geom_type[og] != mujoco.mjtGeom.mjGEOM_MESH]
     if len(primitive) == len(og):  # meshes cannot be rescaled in place: keep their nominal size
@@ -113,9 +118,11 @@ def apply_episode_params(model: mujoco.MjModel, nominal: NominalParams, idx: Sce
         model.geom_pos[og] *= s
         model.geom_rbound[og] *= s
         model.geom_aabb[og] *= s
+        model.body_ipos[b] *= s
+        bvh = slice(model.body_bvhadr[b], model.body_bvhadr[b] + model.body_bvhnum[b])
+        model.bvh_aabb[bvh] *= s  # the collision pre-filter's boxes must grow with the object
     else:
         s = 1.0
-    b = idx.object_body
     model.body_mass[b] *= p.object_mass_scale * s ** 3
     model.body_inertia[b] *= p.object_mass_scale * s ** 5
     hand = idx.hand_bodies

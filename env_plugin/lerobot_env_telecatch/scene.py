@@ -49,6 +49,7 @@ class SceneIndex:
     object_qpos: int             # address of the 7 free-joint qpos (pos, quat)
     object_dof: int              # address of the 6 free-joint dofs (linvel, angvel)
     object_geoms: np.ndarray     # geom ids of the object
+    object_geom_mask: np.ndarray  # (ngeom,) bool: geom belongs to the object
     hand_geom_mask: np.ndarray   # (ngeom,) bool: geom belongs to the hand (or the base)
     floor_geom: int
     palm_site: int
@@ -88,7 +89,9 @@ def build_spec(hand: HandModel, obj: ObjectModel, cfg: CatchConfig) -> mujoco.Mj
     spec = mujoco.MjSpec()
     spec.modelname = f"telecatch_{hand.name}_{obj.name}"
     spec.option.timestep = cfg.physics_dt
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    # Euler (joint damping implicit): implicitfast drops gyroscopic terms and let thin, fast-spinning
+    # objects (cookie, eraser, showerhead) gain energy and blow up in contact with the hand.
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
     spec.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
     spec.option.impratio = 10.0  # MjSpec.attach does not carry the child's impratio
     spec.visual.global_.offwidth = max(640, cfg.render_width)
@@ -143,6 +146,7 @@ def index_scene(model: mujoco.MjModel, hand: HandModel, obj: ObjectModel) -> Sce
         ctrl_low=ranges[:, 0].copy(), ctrl_high=ranges[:, 1].copy(),
         object_body=object_body, object_qpos=int(model.jnt_qposadr[free]), object_dof=int(model.jnt_dofadr[free]),
         object_geoms=np.flatnonzero(model.geom_bodyid == object_body),
+        object_geom_mask=model.geom_bodyid == object_body,
         hand_geom_mask=hand_geom_mask,
         floor_geom=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor"),
         palm_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, HAND_PREFIX + hand.palm_site),

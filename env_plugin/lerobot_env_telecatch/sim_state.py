@@ -75,18 +75,9 @@ def hand_actuator_vel(data: mujoco.MjData) -> np.ndarray:  # (A,)
 
 def contacts(data: mujoco.MjData, idx: SceneIndex) -> tuple[int, bool]:
     """(number of hand-object contacts, whether the object touches the floor)."""
-    n_hand, on_floor = 0, False
-    obj_geoms = idx.object_geoms
-    for c in data.contact[: data.ncon]:
-        g1, g2 = c.geom1, c.geom2
-        if g1 in obj_geoms:
-            other = g2
-        elif g2 in obj_geoms:
-            other = g1
-        else:
-            continue
-        if other == idx.floor_geom:
-            on_floor = True
-        elif idx.hand_geom_mask[other]:
-            n_hand += 1
-    return n_hand, on_floor
+    if data.ncon == 0:
+        return 0, False
+    g1, g2 = data.contact.geom1, data.contact.geom2  # (ncon,) each
+    obj1, obj2 = idx.object_geom_mask[g1], idx.object_geom_mask[g2]
+    other = np.where(obj1, g2, g1)[obj1 ^ obj2]   # the non-object geom of each object contact
+    return int(idx.hand_geom_mask[other].sum()), bool((other == idx.floor_geom).any())

@@ -1,0 +1,41 @@
+"""Success-rate statistics: every reported rate carries its trial count and a 95% interval."""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+Z95 = 1.959963984540054
+
+
+def wilson_interval(successes: int, trials: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval for a binomial proportion (well behaved at 0% and 100%)."""
+    if trials <= 0:
+        return (0.0, 1.0)
+    p = successes / trials
+    denom = 1 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denom
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+@dataclass(frozen=True)
+class Rate:
+    successes: int
+    trials: int
+
+    @property
+    def rate(self) -> float:
+        return self.successes / self.trials if self.trials else float("nan")
+
+    @property
+    def ci95(self) -> tuple[float, float]:
+        return wilson_interval(self.successes, self.trials)
+
+    def as_dict(self) -> dict:
+        lo, hi = self.ci95
+        return {**asdict(self), "rate": self.rate, "ci95_low": lo, "ci95_high": hi}
+
+    def fmt(self) -> str:
+        """'86.7% [62.1, 96.3] (13/15)' - percent, Wilson 95% CI, counts."""
+        lo, hi = self.ci95
+        return f"{100 * self.rate:.1f}% [{100 * lo:.1f}, {100 * hi:.1f}] ({self.successes}/{self.trials})"

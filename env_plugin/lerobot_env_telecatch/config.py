@@ -66,6 +66,9 @@ class CatchConfig:
     success: SuccessConfig = field(default_factory=SuccessConfig)
     render_width: int = 320
     render_height: int = 240
+    # False drops the hand's visual-only meshes (they never collide): smaller, faster models for
+    # headless RL; render() then shows the collision geoms instead.
+    visual_meshes: bool = True
 
     def __post_init__(self) -> None:
         if self.launch.mode not in LAUNCH_MODES:

@@ -85,8 +85,23 @@ def _add_scene_decor(spec: mujoco.MjSpec) -> None:
     spec.worldbody.add_camera(name="front", pos=[0.5, -0.55, 0.85], xyaxes=[0.7071, 0.6428, 0, -0.25, 0.275, 0.93])
 
 
+ARENA_BYTES = 1 << 20  # per-MjData arena (contacts, constraints, stack); the hand XML asks for 15 MB
+
+
+def _strip_visual_meshes(spec: mujoco.MjSpec) -> None:
+    """Delete mesh geoms that cannot collide (contype = conaffinity = 0) and meshes left unused."""
+    for geom in list(spec.geoms):
+        if geom.type == mujoco.mjtGeom.mjGEOM_MESH and geom.contype == 0 and geom.conaffinity == 0:
+            spec.delete(geom)
+    used = {g.meshname for g in spec.geoms if g.type == mujoco.mjtGeom.mjGEOM_MESH}
+    for mesh in list(spec.meshes):
+        if mesh.name not in used:
+            spec.delete(mesh)
+
+
 def build_spec(hand: HandModel, obj: ObjectModel, cfg: CatchConfig) -> mujoco.MjSpec:
     spec = mujoco.MjSpec()
+    spec.memory = ARENA_BYTES
     spec.modelname = f"telecatch_{hand.name}_{obj.name}"
     spec.option.timestep = cfg.physics_dt
     # Euler (joint damping implicit): implicitfast drops gyroscopic terms and let thin, fast-spinning
@@ -106,6 +121,8 @@ def build_spec(hand: HandModel, obj: ObjectModel, cfg: CatchConfig) -> mujoco.Mj
     body = spec.worldbody.add_body(name="object", pos=[0.0, 0.0, 1.0])
     body.add_freejoint(name="object_free")
     obj.add_to(spec, body)
+    if not cfg.visual_meshes:
+        _strip_visual_meshes(spec)
     return spec
 
 

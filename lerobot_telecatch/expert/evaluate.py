@@ -42,7 +42,7 @@ def run_expert_episode(env: TelecatchEnv, expert: ExpertPolicy, slot: int, n_obj
 def evaluate_expert(expert: ExpertPolicy, objects: list[str], episodes: int, seed: int = 0,
                     catch: CatchConfig | None = None, progress: bool = True) -> dict[str, Rate]:
     torch.set_num_threads(1)
-    catch = catch or CatchConfig(point_cloud=False)
+    catch = catch or CatchConfig(point_cloud=False, visual_meshes=False)
     trained = list(expert.meta.objects)
     rates = {}
     bar = tqdm(total=episodes * len(objects), desc="eval-expert", disable=not progress)
@@ -83,7 +83,7 @@ class EvalExpertConfig:
 def run(cfg: EvalExpertConfig) -> int:
     expert = ExpertPolicy.load(cfg.checkpoint or shipped_expert_dir(cfg.hand))
     objects = cfg.objects or list(expert.meta.objects)
-    catch = CatchConfig(point_cloud=False)
+    catch = CatchConfig(point_cloud=False, visual_meshes=False)
     catch.launch.mode = cfg.launch_mode
     rates = evaluate_expert(expert, objects, cfg.episodes, cfg.seed, catch)
     table = rates_table(rates, f"Expert {expert.meta.hand}, launch={cfg.launch_mode}, seed={cfg.seed}")

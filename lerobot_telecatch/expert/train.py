@@ -56,7 +56,7 @@ def run(cfg: TrainRLConfig) -> int:
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "train_config.json").write_text(json.dumps(asdict(cfg), indent=2, default=str))
-    catch = CatchConfig(point_cloud=False)
+    catch = CatchConfig(point_cloud=False, visual_meshes=False)
     catch.launch.mode = cfg.launch_mode
     env = CatchVecEnv(VecEnvConfig(num_envs=cfg.num_envs, hand=cfg.hand, objects=tuple(cfg.objects), seed=cfg.seed,
                                    reward_scale=cfg.reward_scale, catch=catch))

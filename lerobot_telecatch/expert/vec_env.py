@@ -27,7 +27,7 @@ class VecEnvConfig:
     objects: tuple[str, ...] = TRAIN_OBJECTS
     seed: int = 22                      # the paper's random seed
     reward_scale: float = 0.1
-    catch: CatchConfig = field(default_factory=lambda: CatchConfig(point_cloud=False))
+    catch: CatchConfig = field(default_factory=lambda: CatchConfig(point_cloud=False, visual_meshes=False))
 
 
 class CatchVecEnv(VecEnv):

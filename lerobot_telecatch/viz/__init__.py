@@ -1,0 +1,1 @@
+"""Files a person opens: episode videos, contact sheets, point-cloud figures, curves."""

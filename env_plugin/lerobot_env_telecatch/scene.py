@@ -76,13 +76,20 @@ def _add_base(spec: mujoco.MjSpec) -> mujoco.MjsBody:
 
 
 def _add_scene_decor(spec: mujoco.MjSpec) -> None:
+    spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+                     rgb1=[0.75, 0.82, 0.9], rgb2=[0.25, 0.3, 0.38], width=256, height=256)
+    spec.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+                     rgb1=[0.32, 0.36, 0.4], rgb2=[0.26, 0.29, 0.33], width=256, height=256)
+    grid = spec.add_material(name="grid", texrepeat=[8, 8], reflectance=0.05)
+    grid.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
     spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1.5, 1.5, 0.05],
-                            rgba=[0.35, 0.4, 0.45, 1], contype=1, conaffinity=1, group=0)
+                            material="grid", contype=1, conaffinity=1, group=0)
     spec.worldbody.add_light(name="key", pos=[0.3, -0.6, 1.6], dir=[-0.2, 0.4, -1.0],
                              diffuse=[0.8, 0.8, 0.8], castshadow=False)
     spec.worldbody.add_light(name="fill", pos=[-0.5, 0.5, 1.5], dir=[0.3, -0.3, -1.0],
                              diffuse=[0.4, 0.4, 0.4], castshadow=False)
-    spec.worldbody.add_camera(name="front", pos=[0.5, -0.55, 0.85], xyaxes=[0.7071, 0.6428, 0, -0.25, 0.275, 0.93])
+    # "front": the video camera, looking at the catch region from the front-right, slightly above
+    spec.worldbody.add_camera(name="front", pos=[0.42, -0.5, 0.82], xyaxes=[0.766, 0.643, 0, -0.28, 0.333, 0.9])
 
 
 ARENA_BYTES = 1 << 20  # per-MjData arena (contacts, constraints, stack); the hand XML asks for 15 MB

@@ -1,0 +1,28 @@
+"""``dp_u3r`` policy config: ``lerobot-train --policy.type=dp_u3r``."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from lerobot.configs import PreTrainedConfig
+
+from ..pointcloud_diffusion import PointCloudDiffusionConfig
+
+
+@PreTrainedConfig.register_subclass("dp_u3r")
+@dataclass
+class DPU3RConfig(PointCloudDiffusionConfig):
+    """DP-U3R (paper: global feature 256, lambda_recon = lambda_noise = 1.0, 10 denoising steps).
+
+    point_noise_std: sigma of the Gaussian perturbation of the cloud (Eq. 6), training mode only, in
+        normalised units (the cloud is min-max normalised per xyz to [-1, 1] before the encoder).
+    point_mlp_dims: per-point MLP widths; the last one is the global feature dim (256).
+    attention_heads: heads of the attention module A({f_i}, f^g) -> z (Eq. 7).
+    recon_hidden: width of the reconstruction head p^ = R(f_i, z).
+    """
+
+    point_mlp_dims: tuple[int, ...] = (64, 128, 256)
+    point_noise_std: float = 0.01
+    attention_heads: int = 4
+    recon_hidden: int = 128
+    lambda_recon: float = 1.0
+    lambda_noise: float = 1.0

@@ -1,0 +1,266 @@
+"""Fast random access for LeRobotDatasets with wide numeric columns (the 1300 x 3 point cloud).
+
+LeRobot 0.6.1's ``DatasetReader.get_item`` builds every item through the Hugging Face ``datasets``
+formatting path: the base row is converted value by value (``torch.tensor`` of nested Python lists),
+and each ``delta_timestamps`` key is queried again through ``hf_dataset[key][indices]``. With a
+(1300, 3) cloud column that costs ~60-80 ms per item, which dominates CPU training.
+
+This module replaces that path, for datasets that are purely numeric (no videos/images, no language
+columns, no transforms) and have at least one wide column, with a gather from NumPy views of the
+memory-mapped Arrow buffers: the same keys, dtypes, shapes and values (tested bit-exact against the
+original), ~100x faster. Any other dataset keeps LeRobot's own code path.
+
+It is installed when ``lerobot_telecatch.policies`` is imported, which LeRobot's plugin discovery does
+in every ``lerobot-*`` CLI (through ``lerobot_env_telecatch``), so ``lerobot-train`` on our datasets is
+fast with no flag. ``TELECATCH_FAST_READER=0`` turns it off (``=1`` also enables it for narrow
+datasets).
+"""
+from __future__ import annotations
+
+import functools
+import logging
+import os
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+import pyarrow as pa
+import torch
+
+_log = logging.getLogger(__name__)
+
+WIDE_COLUMN_MIN_ELEMENTS = 256  # a feature with at least this many numbers per frame makes a dataset "wide"
+ENV_FLAG = "TELECATCH_FAST_READER"
+
+
+# ---------------------------------------------------------------------------------------------------
+# Columns as NumPy views of the Arrow buffers
+# ---------------------------------------------------------------------------------------------------
+def _chunk_to_numpy(chunk: pa.Array, shape: tuple[int, ...]) -> np.ndarray:
+    """One Arrow chunk -> (len(chunk), *shape) array; zero-copy for float/int lists (bools are copied)."""
+    arr = chunk.storage if isinstance(chunk, pa.ExtensionArray) else chunk
+    if arr.null_count:
+        raise ValueError("null values")
+    while pa.types.is_list(arr.type) or pa.types.is_fixed_size_list(arr.type) or pa.types.is_large_list(arr.type):
+        arr = arr.flatten()  # respects slice offsets
+    if not (pa.types.is_integer(arr.type) or pa.types.is_floating(arr.type) or pa.types.is_boolean(arr.type)):
+        raise TypeError(f"non-numeric column type {arr.type}")
+    values = arr.to_numpy(zero_copy_only=False)
+    n_expected = len(chunk) * int(np.prod(shape, dtype=np.int64))
+    if values.size != n_expected:
+        raise ValueError("ragged column")
+    return values.reshape((len(chunk), *shape))
+
+
+@dataclass
+class _Column:
+    chunks: list[np.ndarray]   # each (n_rows_chunk, *shape)
+    starts: np.ndarray         # (n_chunks + 1,) first row of each chunk, then total rows
+
+    def take(self, rows: np.ndarray) -> np.ndarray:
+        """Rows (relative indices, any order) -> (len(rows), *shape) copy."""
+        c = np.searchsorted(self.starts, rows, side="right") - 1
+        if c.min() == c.max():
+            return self.chunks[c[0]][rows - self.starts[c[0]]]
+        return np.stack([self.chunks[ci][r - self.starts[ci]] for ci, r in zip(c, rows, strict=True)])
+
+    def row(self, r: int) -> np.ndarray:
+        ci = int(np.searchsorted(self.starts, r, side="right") - 1)
+        return self.chunks[ci][r - self.starts[ci]]
+
+
+def _row_shape(arrow_type: pa.DataType) -> tuple[int, ...]:
+    """Per-row shape of a column from its Arrow / HF type (scalar -> ())."""
+    ext_shape = getattr(arrow_type, "shape", None)  # datasets' Array2D/3D extension types
+    if ext_shape is not None:
+        return tuple(int(s) for s in ext_shape)
+    shape = []
+    t = arrow_type
+    while pa.types.is_fixed_size_list(t):
+        shape.append(t.list_size)
+        t = t.value_type
+    if pa.types.is_list(t) or pa.types.is_large_list(t):
+        raise TypeError("variable-length list column")
+    return tuple(shape)
+
+
+def _build_columns(table) -> dict[str, _Column]:
+    columns = {}
+    for name in table.column_names:
+        chunked = table.column(name)
+        shape = _row_shape(chunked.type)
+        chunks = [_chunk_to_numpy(ch, shape) for ch in chunked.chunks if len(ch) > 0]
+        lengths = [len(ch) for ch in chunks]
+        starts = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
+        columns[name] = _Column(chunks=chunks, starts=starts)
+    return columns
+
+
+# ---------------------------------------------------------------------------------------------------
+# The per-reader fast state
+# ---------------------------------------------------------------------------------------------------
+@dataclass
+class _FastState:
+    hf_dataset: object            # the hf_dataset the columns were built from (rebuilt if it changes)
+    columns: dict[str, _Column]
+    ep_from: np.ndarray           # (n_episodes_total,) absolute first frame of each episode
+    ep_to: np.ndarray             # (n_episodes_total,) absolute end (exclusive)
+    abs_to_rel: np.ndarray | None  # absolute index -> relative row (-1 absent); None = identity
+    delta_indices: dict[str, np.ndarray] | None
+
+
+_STATES: "weakref.WeakKeyDictionary[object, _FastState | None]" = weakref.WeakKeyDictionary()
+
+
+def dataset_is_wide(meta) -> bool:
+    """True when a non-visual feature holds at least WIDE_COLUMN_MIN_ELEMENTS numbers per frame."""
+    for ft in meta.features.values():
+        if ft.get("dtype") in ("video", "image"):
+            continue
+        if int(np.prod(ft.get("shape") or (1,))) >= WIDE_COLUMN_MIN_ELEMENTS:
+            return True
+    return False
+
+
+def _eligible(reader) -> bool:
+    flag = os.environ.get(ENV_FLAG, "").strip()
+    if flag == "0":
+        return False
+    meta = reader._meta
+    if meta.video_keys or meta.camera_keys or reader._image_transforms is not None:
+        return False
+    if getattr(meta, "has_language_columns", False) or reader._image_depth_units:
+        return False
+    if reader.hf_dataset is None or getattr(reader.hf_dataset, "_indices", None) is not None:
+        return False
+    return flag == "1" or dataset_is_wide(meta)
+
+
+def _build_state(reader) -> _FastState | None:
+    if not _eligible(reader):
+        return None
+    try:
+        columns = _build_columns(reader.hf_dataset.data)
+    except (TypeError, ValueError, pa.ArrowException) as err:
+        _log.info("telecatch fast reader not used for %s: %s", reader.root, err)
+        return None
+    episodes = reader._meta.episodes
+    ep_index = np.asarray(episodes["episode_index"], dtype=np.int64)
+    ep_from = np.zeros(int(ep_index.max()) + 1, dtype=np.int64)
+    ep_to = np.zeros_like(ep_from)
+    ep_from[ep_index] = np.asarray(episodes["dataset_from_index"], dtype=np.int64)
+    ep_to[ep_index] = np.asarray(episodes["dataset_to_index"], dtype=np.int64)
+    abs_to_rel = None
+    if reader._absolute_to_relative_idx is not None:
+        abs_idx = columns["index"].take(np.arange(columns["index"].starts[-1]))
+        abs_to_rel = np.full(int(ep_to.max()) + 1, -1, dtype=np.int64)
+        abs_to_rel[abs_idx] = np.arange(len(abs_idx))
+    delta = None
+    if reader.delta_indices is not None:
+        delta = {k: np.asarray(v, dtype=np.int64) for k, v in reader.delta_indices.items()}
+    return _FastState(reader.hf_dataset, columns, ep_from, ep_to, abs_to_rel, delta)
+
+
+def _state_for(reader) -> _FastState | None:
+    state = _STATES.get(reader, False)
+    if state is False or (state is not None and state.hf_dataset is not reader.hf_dataset):
+        state = _build_state(reader)
+        _STATES[reader] = state
+    return state
+
+
+def _tensor(value: np.ndarray) -> torch.Tensor:
+    return torch.from_numpy(np.array(value, copy=True))
+
+
+def fast_get_item(reader, state: _FastState, idx: int) -> dict:
+    """Same result as ``DatasetReader.get_item(idx)`` for an eligible dataset."""
+    idx = int(idx)
+    n_rows = int(state.columns["index"].starts[-1])
+    if idx < 0:
+        idx += n_rows
+    if not 0 <= idx < n_rows:
+        raise IndexError(f"index {idx} out of range for a dataset of {n_rows} frames")
+    item = {name: _tensor(col.row(idx)) for name, col in state.columns.items()}
+    if state.delta_indices is not None:
+        abs_idx = int(item["index"])
+        ep_idx = int(item["episode_index"])
+        ep_start, ep_end = int(state.ep_from[ep_idx]), int(state.ep_to[ep_idx])
+        padding, queried = {}, {}
+        for key, deltas in state.delta_indices.items():
+            wanted = abs_idx + deltas
+            padding[f"{key}_is_pad"] = torch.from_numpy((wanted < ep_start) | (wanted >= ep_end))
+            if key in reader._meta.video_keys:
+                continue
+            rows = np.clip(wanted, ep_start, ep_end - 1)
+            if state.abs_to_rel is not None:
+                rows = state.abs_to_rel[rows]
+            queried[key] = torch.from_numpy(state.columns[key].take(rows))
+        item = {**item, **padding}
+        item.update(queried)
+    task_idx = int(item["task_index"])
+    item["task"] = reader._meta.tasks.iloc[task_idx].name
+    return item
+
+
+# ---------------------------------------------------------------------------------------------------
+# Installation on LeRobot's DatasetReader
+# ---------------------------------------------------------------------------------------------------
+def install() -> bool:
+    """Route ``DatasetReader.get_item`` through the fast path for eligible datasets (idempotent)."""
+    from lerobot.datasets.dataset_reader import DatasetReader
+
+    original = DatasetReader.get_item
+    if getattr(original, "_telecatch_fast", False):
+        return False
+
+    @functools.wraps(original)
+    def get_item(self, idx):
+        state = _state_for(self)
+        if state is None:
+            return original(self, idx)
+        return fast_get_item(self, state, idx)
+
+    get_item._telecatch_fast = True
+    get_item._telecatch_original = original
+    DatasetReader.get_item = get_item
+    DatasetReader.__reduce_ex__ = _reader_reduce_ex
+    return True
+
+
+def _rebuild_reader(cls, state: dict):
+    """Unpickling a DatasetReader (e.g. in a ``spawn`` DataLoader worker, LeRobot's default) imports
+    this module, so the worker gets the fast path too without importing the plugin itself."""
+    install()
+    reader = cls.__new__(cls)
+    reader.__dict__.update(state)
+    return reader
+
+
+def _reader_reduce_ex(self, protocol):
+    return (_rebuild_reader, (type(self), self.__dict__.copy()))
+
+
+def uninstall() -> None:
+    from lerobot.datasets.dataset_reader import DatasetReader
+
+    current = DatasetReader.get_item
+    if getattr(current, "_telecatch_fast", False):
+        DatasetReader.get_item = current._telecatch_original
+        if DatasetReader.__dict__.get("__reduce_ex__") is _reader_reduce_ex:
+            del DatasetReader.__reduce_ex__
+
+
+def is_installed() -> bool:
+    from lerobot.datasets.dataset_reader import DatasetReader
+
+    return bool(getattr(DatasetReader.get_item, "_telecatch_fast", False))
+
+
+def original_get_item(reader, idx) -> dict:
+    """LeRobot's own ``get_item`` (for comparisons), whether or not the fast path is installed."""
+    from lerobot.datasets.dataset_reader import DatasetReader
+
+    fn = DatasetReader.get_item
+    fn = getattr(fn, "_telecatch_original", fn)
+    return fn(reader, idx)

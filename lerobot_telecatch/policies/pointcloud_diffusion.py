@@ -1,0 +1,253 @@
+"""LeRobot's diffusion policy extended with a point-cloud observation: the shared base of ``dp_u3r``
+and ``dp3``.
+
+What changes against ``lerobot.policies.diffusion`` (0.6.1), and why:
+- the config pins a horizon / observation / action-step setting and a small UNet sized for 60 Hz
+  catching on a CPU (LeRobot's defaults moved to horizon 64 upstream), DDIM with 10 steps;
+- ``validate_features`` requires ``observation.state`` and ``observation.point_cloud`` of shape
+  (num_points, 3) (stock diffusion demands an image or the environment state);
+- the model builds the UNet with its own global-conditioning size: [state, env_state (optional),
+  point feature] per observation step;
+- ``reset`` adds a point-cloud observation queue; ``forward`` returns the loss parts as a dict so
+  ``lerobot-train`` logs them.
+Everything else (UNet, noise scheduler, DDIM sampling loop, action queues) is LeRobot's.
+"""
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F  # noqa: N812
+from torch import Tensor, nn
+
+from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
+from lerobot.policies.diffusion.modeling_diffusion import (
+    DiffusionConditionalUnet1d,
+    DiffusionModel,
+    DiffusionPolicy,
+    _make_noise_scheduler,
+)
+from lerobot.policies.pretrained import PreTrainedPolicy
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
+from lerobot.utils.import_utils import require_package
+
+from .fast_unet import fast_conditional_sample
+from .pointcloud_encoder import EncoderOutput, reconstruction_loss
+
+OBS_POINT_CLOUD = "observation.point_cloud"
+
+
+# ---------------------------------------------------------------------------------------------------
+# Input checks (shared by the config, the processor step and the model)
+# ---------------------------------------------------------------------------------------------------
+def point_cloud_error(key: str, n_points: int, problem: str) -> ValueError:
+    return ValueError(f"`{key}`: {problem}; the point-cloud policies expect `{key}` of shape "
+                      f"({n_points}, 3) per frame (batched: (B, {n_points}, 3) or (B, T, {n_points}, 3)), "
+                      "finite float xyz in metres")
+
+
+def check_point_cloud(cloud, key: str = OBS_POINT_CLOUD, n_points: int = 1300, check_finite: bool = True):
+    """Raise a clear ValueError unless ``cloud`` is a finite (..., n_points, 3) tensor."""
+    if not isinstance(cloud, Tensor):
+        raise point_cloud_error(key, n_points, f"got a {type(cloud).__name__}, not a tensor")
+    if cloud.dim() < 2 or tuple(cloud.shape[-2:]) != (n_points, 3):
+        raise point_cloud_error(key, n_points, f"got shape {tuple(cloud.shape)}")
+    if check_finite and not bool(torch.isfinite(cloud).all()):
+        n_bad = int((~torch.isfinite(cloud)).sum())
+        raise point_cloud_error(key, n_points, f"contains {n_bad} NaN/inf values")
+
+
+# ---------------------------------------------------------------------------------------------------
+# Config
+# ---------------------------------------------------------------------------------------------------
+@dataclass
+class PointCloudDiffusionConfig(DiffusionConfig):
+    """Diffusion-policy settings shared by dp_u3r and dp3 (and mirrored by configs/policies/diffusion.json).
+
+    60 Hz catching: 2 observation steps (33 ms of history), a 16-step (267 ms) action chunk of which
+    8 steps (133 ms) are executed before re-planning.
+    """
+
+    n_obs_steps: int = 2
+    horizon: int = 16
+    n_action_steps: int = 8
+    drop_n_last_frames: int = 7  # horizon - n_action_steps - n_obs_steps + 1
+    down_dims: tuple[int, ...] = (64, 128, 256)
+    noise_scheduler_type: str = "DDIM"
+    num_train_timesteps: int = 100
+    num_inference_steps: int | None = 10
+    pretrained_backbone_weights: str | None = None  # no vision backbone is built (no image inputs)
+
+    point_cloud_key: str = OBS_POINT_CLOUD
+    num_points: int = 1300
+    point_mlp_dims: tuple[int, ...] = (64, 128, 256)
+    use_env_state: bool = True  # condition also on observation.environment_state when the dataset has it
+    fast_inference: bool = True  # no-grad sampling on the GEMM-conv UNet with cached FiLM conditioning
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.n_action_steps > self.horizon - self.n_obs_steps + 1:
+            raise ValueError(f"n_action_steps={self.n_action_steps} must be <= horizon - n_obs_steps + 1 "
+                             f"= {self.horizon - self.n_obs_steps + 1}")
+
+    @property
+    def point_cloud_feature(self):
+        return (self.input_features or {}).get(self.point_cloud_key)
+
+    def validate_features(self) -> None:
+        if self.robot_state_feature is None:
+            raise ValueError(f"{type(self).__name__} needs `{OBS_STATE}` among the input features.")
+        ft = self.point_cloud_feature
+        if ft is None:
+            present = sorted(self.input_features or {})
+            raise point_cloud_error(self.point_cloud_key, self.num_points,
+                                    f"missing from the dataset / input features (found {present})")
+        if tuple(ft.shape) != (self.num_points, 3):
+            raise point_cloud_error(self.point_cloud_key, self.num_points, f"the dataset declares shape "
+                                    f"{tuple(ft.shape)}")
+        if self.image_features:
+            raise ValueError(f"{type(self).__name__} does not take image inputs; got {list(self.image_features)}")
+
+    @property
+    def conditions_on_env_state(self) -> bool:
+        return self.use_env_state and self.env_state_feature is not None
+
+
+# ---------------------------------------------------------------------------------------------------
+# Model
+# ---------------------------------------------------------------------------------------------------
+class PointCloudDiffusionModel(DiffusionModel):
+    """LeRobot's DiffusionModel with a point-cloud encoder in the global conditioning.
+
+    Subclasses set ``self.pc_encoder`` (an encoder returning ``EncoderOutput``) via ``make_encoder``,
+    and the loss weights via ``lambda_noise`` / ``lambda_recon`` on the config (recon only if > 0).
+    """
+
+    def __init__(self, config: PointCloudDiffusionConfig, encoder: nn.Module):
+        nn.Module.__init__(self)  # DiffusionModel.__init__ would size the UNet for state/env/images only
+        self.config = config
+        self.pc_encoder = encoder
+        cond_dim = config.robot_state_feature.shape[0] + encoder.feature_dim
+        if config.conditions_on_env_state:
+            cond_dim += config.env_state_feature.shape[0]
+        self.unet = DiffusionConditionalUnet1d(config, global_cond_dim=cond_dim * config.n_obs_steps)
+        if config.compile_model:
+            self.unet = torch.compile(self.unet, mode=config.compile_mode)
+        self.noise_scheduler = _make_noise_scheduler(
+            config.noise_scheduler_type,
+            num_train_timesteps=config.num_train_timesteps,
+            beta_start=config.beta_start,
+            beta_end=config.beta_end,
+            beta_schedule=config.beta_schedule,
+            clip_sample=config.clip_sample,
+            clip_sample_range=config.clip_sample_range,
+            prediction_type=config.prediction_type,
+        )
+        self.num_inference_steps = config.num_inference_steps or config.num_train_timesteps
+
+    # ---- inference
+    def conditional_sample(self, batch_size: int, global_cond: Tensor | None = None,
+                           generator: torch.Generator | None = None, noise: Tensor | None = None) -> Tensor:
+        """LeRobot's DDIM/DDPM sampling loop; on the fast UNet path when not training (same actions to
+        float32 round-off, see fast_unet.py). (B, G) -> (B, horizon, action_dim)."""
+        use_fast = (self.config.fast_inference and not self.training and not torch.is_grad_enabled()
+                    and not self.config.compile_model)
+        if use_fast:
+            return fast_conditional_sample(self, batch_size, global_cond, generator=generator, noise=noise)
+        return super().conditional_sample(batch_size, global_cond=global_cond, generator=generator, noise=noise)
+
+    # ---- observation encoding
+    def encode_point_cloud(self, cloud: Tensor, with_recon: bool = False) -> EncoderOutput:
+        """(B, T, N, 3) normalised clouds -> EncoderOutput with global_feature (B, T, d)
+        (and recon (B, T, N, 3) if requested)."""
+        check_point_cloud(cloud, self.config.point_cloud_key, self.config.num_points)
+        if cloud.dim() == 3:
+            cloud = cloud.unsqueeze(1)  # (B, N, 3) -> (B, 1, N, 3)
+        b, t = cloud.shape[:2]
+        out = self.pc_encoder(cloud.flatten(0, 1), with_recon=with_recon)  # over (B*T, N, 3)
+        recon = None if out.recon is None else out.recon.unflatten(0, (b, t))
+        return EncoderOutput(global_feature=out.global_feature.unflatten(0, (b, t)), recon=recon)
+
+    def global_conditioning(self, batch: dict[str, Tensor], point_feature: Tensor) -> Tensor:
+        """[state, env_state?, f^g] per observation step, flattened: (B, T * cond_dim)."""
+        feats = [batch[OBS_STATE]]
+        if self.config.conditions_on_env_state:
+            feats.append(batch[OBS_ENV_STATE])
+        feats.append(point_feature)
+        return torch.cat(feats, dim=-1).flatten(start_dim=1)
+
+    def _prepare_global_conditioning(self, batch: dict[str, Tensor]) -> Tensor:
+        """Used by LeRobot's ``generate_actions`` (inference)."""
+        enc = self.encode_point_cloud(batch[self.config.point_cloud_key])
+        return self.global_conditioning(batch, enc.global_feature)
+
+    # ---- training
+    def noise_prediction_loss(self, batch: dict[str, Tensor], global_cond: Tensor,
+                              timesteps: Tensor | None = None, eps: Tensor | None = None) -> Tensor:
+        """L_noise (Eq. 9) as LeRobot's diffusion computes it (padding mask optional). Scalar."""
+        trajectory = batch[ACTION]  # (B, horizon, action_dim)
+        if eps is None:
+            eps = torch.randn(trajectory.shape, device=trajectory.device)
+        if timesteps is None:
+            timesteps = torch.randint(0, self.noise_scheduler.config.num_train_timesteps,
+                                      (trajectory.shape[0],), device=trajectory.device).long()
+        noisy = self.noise_scheduler.add_noise(trajectory, eps, timesteps)
+        pred = self.unet(noisy, timesteps, global_cond=global_cond)
+        target = eps if self.config.prediction_type == "epsilon" else trajectory
+        loss = F.mse_loss(pred, target, reduction="none")
+        if self.config.do_mask_loss_for_padding:
+            mask = (~batch["action_is_pad"]).unsqueeze(-1)
+            return (loss * mask).sum() / (mask.sum() * loss.shape[-1]).clamp_min(1)
+        return loss.mean()
+
+    def compute_loss(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float]]:
+        for key in (OBS_STATE, ACTION):
+            if key not in batch:
+                raise KeyError(f"the training batch lacks `{key}`")
+        if batch[ACTION].shape[1] != self.config.horizon or batch[OBS_STATE].shape[1] != self.config.n_obs_steps:
+            raise ValueError(f"batch has {batch[OBS_STATE].shape[1]} observation steps and "
+                             f"{batch[ACTION].shape[1]} action steps; the config expects n_obs_steps="
+                             f"{self.config.n_obs_steps}, horizon={self.config.horizon}")
+        lambda_recon = float(getattr(self.config, "lambda_recon", 0.0))
+        lambda_noise = float(getattr(self.config, "lambda_noise", 1.0))
+        cloud = batch[self.config.point_cloud_key]                           # (B, T, N, 3), normalised
+        enc = self.encode_point_cloud(cloud, with_recon=lambda_recon > 0)
+        loss_noise = self.noise_prediction_loss(batch, self.global_conditioning(batch, enc.global_feature))
+        loss = lambda_noise * loss_noise
+        info = {"loss_noise": loss_noise.item()}
+        if enc.recon is not None:
+            loss_recon = reconstruction_loss(cloud, enc.recon).mean()       # Eq. 8, mean over (B, T)
+            loss = loss + lambda_recon * loss_recon
+            info["loss_recon"] = loss_recon.item()
+        return loss, info
+
+
+# ---------------------------------------------------------------------------------------------------
+# Policy
+# ---------------------------------------------------------------------------------------------------
+class PointCloudDiffusionPolicy(DiffusionPolicy):
+    """DiffusionPolicy with a point-cloud queue; subclasses define ``config_class``, ``name`` and
+    ``make_encoder(config)``."""
+
+    def __init__(self, config: PointCloudDiffusionConfig, **kwargs):
+        require_package("diffusers", extra="diffusion")
+        PreTrainedPolicy.__init__(self, config)
+        config.validate_features()
+        self.config = config
+        self._queues = None
+        self.diffusion = PointCloudDiffusionModel(config, self.make_encoder(config))
+        self.reset()
+
+    @classmethod
+    def make_encoder(cls, config: PointCloudDiffusionConfig) -> nn.Module:
+        raise NotImplementedError
+
+    def reset(self):
+        super().reset()
+        self._queues[self.config.point_cloud_key] = deque(maxlen=self.config.n_obs_steps)
+
+    def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float]]:
+        """Loss for training; the dict (loss_noise, loss_recon) is logged by lerobot-train."""
+        return self.diffusion.compute_loss(batch)
+

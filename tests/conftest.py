@@ -1,0 +1,22 @@
+"""Shared test set-up and fixtures."""
+import os
+
+import pytest
+
+# MuJoCo picks its OpenGL backend once, when it is first imported: choose headless EGL before any test
+# module imports mujoco (lerobot_env_telecatch sets the same default, but only if it is imported first).
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+
+
+@pytest.fixture(scope="session")
+def policy_dataset_root(tmp_path_factory):
+    """A small real LeRobotDataset ("telecatch/policy-test") rolled out of the real env (tests/policy_fixtures.py).
+
+    NOTE: reconstructed (the env-tests engineer overwrote this file by mistake); owner please check.
+    """
+    from policy_fixtures import write_rollout_dataset
+
+    root = tmp_path_factory.mktemp("policy_dataset") / "telecatch_policy_test"
+    write_rollout_dataset(root)
+    return root

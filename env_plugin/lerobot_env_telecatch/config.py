@@ -41,7 +41,8 @@ class RandomizationConfig:
 class SuccessConfig:
     """Success / drop definitions (documented in README: 'Success and drop').
 
-    success: over each of the final ``hold_steps`` control steps the object touches the hand and its
+    success: over each of the final ``hold_steps`` control steps the object touches the hand (within
+    ``contact_distance``) and its
     centre is within ``tolerance`` of the palm site (the paper's successTolerance = 0.1 m), and it
     was never dropped. drop: the object centre falls ``drop_below`` metres below the palm's height
     at reset, or it touches the floor; the episode then terminates.
@@ -50,6 +51,10 @@ class SuccessConfig:
     tolerance: float = 0.10
     hold_steps: int = 10
     drop_below: float = 0.10
+    # "touches": a hand geom within this distance (m) of the object at the end of the control step.
+    # Implemented as MuJoCo margin = gap on the object geoms, so near-contacts are reported but exert no
+    # force; without it a ball resting in the palm "loses contact" on half the steps as it jitters.
+    contact_distance: float = 0.005
 
 
 @dataclass

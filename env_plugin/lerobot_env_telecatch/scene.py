@@ -127,7 +127,9 @@ def build_spec(hand: HandModel, obj: ObjectModel, cfg: CatchConfig) -> mujoco.Mj
         body.gravcomp = 1.0  # the base controller holds the arm; fingers do not sag
     body = spec.worldbody.add_body(name="object", pos=[0.0, 0.0, 1.0])
     body.add_freejoint(name="object_free")
-    obj.add_to(spec, body)
+    for name in obj.add_to(spec, body):
+        geom = spec.geom(name)
+        geom.margin = geom.gap = cfg.success.contact_distance  # near-contacts reported, no force
     if not cfg.visual_meshes:
         _strip_visual_meshes(spec)
     return spec

@@ -46,6 +46,13 @@ class TelecatchEnvConfig(EnvConfig):
     point_cloud: bool = True
     randomize: bool = True
     render_mode: str = "rgb_array"
+    # Teleoperation (issue 5, see operator_wrapper.py): a synthetic profile (novice/expert/ideal or a JSON
+    # path), "udp[:PORT]" or "replay:PATH" adds observation.teleop_action / teleop_valid / object_dynamics;
+    # operator_drives=True executes the operator's action (Tele-Pure). None = no operator.
+    operator: str | None = None
+    operator_seed: int = 0
+    operator_drives: bool = False
+    operator_dynamics: str = "sim"
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(
         default_factory=lambda: {
@@ -69,8 +76,16 @@ class TelecatchEnvConfig(EnvConfig):
         return "lerobot_env_telecatch"
 
     @property
+    def gym_id(self) -> str:
+        if self.operator:
+            from .operator_wrapper import TELEOP_ENV_ID
+
+            return TELEOP_ENV_ID
+        return super().gym_id
+
+    @property
     def gym_kwargs(self) -> dict:
-        return {
+        return {**self._operator_kwargs(),
             "hand": self.hand,
             "object": self.object,
             "launch_mode": self.launch_mode,
@@ -79,3 +94,9 @@ class TelecatchEnvConfig(EnvConfig):
             "randomize": self.randomize,
             "render_mode": self.render_mode,
         }
+
+    def _operator_kwargs(self) -> dict:
+        if not self.operator:
+            return {}
+        return {"operator": self.operator, "operator_seed": self.operator_seed,
+                "operator_drives": self.operator_drives, "operator_dynamics": self.operator_dynamics}

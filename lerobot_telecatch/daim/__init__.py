@@ -1,0 +1,28 @@
+"""DAIM shared autonomy (paper Sec. "DAIM", Eqs. 11-14, Algorithm 2).
+
+- ``schedule``: alpha(k), alpha_max, u and ``DAIMConfig`` (pure functions, the paper's defaults);
+- ``denoise_hook``: ``attach_daim(policy, DAIMConfig(mixer=...))`` puts a mixer inside any LeRobot
+  diffusion-family policy's denoising loop (``diffusion``, ``dp3``, ``dp_u3r``);
+- ``retarget``: human glove angles + wrist pose -> each robot hand's actuator targets;
+- ``glove_protocol`` / ``glove_udp`` / ``replay``: the glove datagram schema, receiver, recordings;
+- ``synthetic_operator``: a seeded simulated human with the paper's four failure modes;
+- ``teleoperators``: LeRobot ``Teleoperator`` types (imported lazily below, for LeRobot's factory);
+- ``eval_teleop`` / ``live``: ``telecatch eval-teleop`` and ``telecatch teleop``.
+"""
+from .schedule import MIXERS, DAIMConfig, alpha_k, alpha_max, dynamic_factor, mix  # noqa: F401
+
+_TELEOP_NAMES = ("GloveUDPTeleoperator", "GloveReplayTeleoperator", "SyntheticTeleoperator",
+                 "GloveUDPTeleoperatorConfig", "GloveReplayTeleoperatorConfig", "SyntheticTeleoperatorConfig")
+
+
+def __getattr__(name):
+    # LeRobot's make_device_from_device_class looks the device class up in this package
+    if name in _TELEOP_NAMES:
+        from . import teleoperators
+
+        return getattr(teleoperators, name)
+    if name == "attach_daim":
+        from .denoise_hook import attach_daim
+
+        return attach_daim
+    raise AttributeError(name)

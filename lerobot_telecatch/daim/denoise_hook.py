@@ -1,0 +1,344 @@
+"""The hook that puts a mixer inside a LeRobot diffusion policy's denoising loop, without editing it.
+
+``attach_daim(policy, DAIMConfig(...))`` works on LeRobot's ``diffusion`` and on any subclass whose
+model keeps LeRobot's loop shape (``for t in noise_scheduler.timesteps: ... noise_scheduler.step``),
+i.e. our ``dp3`` and ``dp_u3r``. Two things are patched, both on the *instance*:
+
+1. ``model.noise_scheduler`` is replaced by a ``MixingScheduler`` proxy: every call to ``step``
+   returns the scheduler's ``x^_k`` blended toward the reference (Eq. 11) with the mixer's weight for
+   that step. ``k`` is the number of ``step`` calls since the last ``set_timesteps`` (1 = first,
+   noisiest step; K = last), so alpha(k) grows as denoising proceeds whatever order the scheduler
+   numbers its own timesteps in. Outside a mixing context the proxy is a pass-through.
+2. ``policy.predict_action_chunk`` reads the teleop reference and the object dynamics from the batch
+   (keys below, produced by ``lerobot_env_telecatch.operator_wrapper``), opens the mixing context for
+   that one call, and closes it. ``policy.select_action`` also flushes the queued action chunk when the
+   reference appears or disappears, so a silent glove falls back to the policy alone at the very next
+   control tick (and a reconnected one takes effect at once).
+
+Batch keys (what LeRobot's ``preprocess_observation`` makes of the wrapper's observation keys):
+  ``observation.teleop_action``  (B, A) the reference in the *env's* action space ([-1, 1] targets)
+  ``observation.teleop_valid``   (B,) or (B, 1) 1 = fresh reference, 0 = none (silent glove)
+  ``observation.object_dynamics`` (B, 6) object linear (m/s) and angular (rad/s) velocity, world frame
+The reference is mapped into the policy's normalised action space by ``action_normalizer`` (built
+from the policy's preprocessor stats with ``action_normalizer_from_processor``).
+"""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import torch
+from torch import Tensor
+
+from .schedule import DAIMConfig, alpha_max, cosine_ramp, dynamic_factor  # noqa: F401  (docs/tests)
+
+_log = logging.getLogger(__name__)
+
+TELEOP_ACTION_KEY = "observation.teleop_action"
+TELEOP_VALID_KEY = "observation.teleop_valid"
+OBJECT_DYNAMICS_KEY = "observation.object_dynamics"
+ACTION_KEY = "action"
+
+
+@dataclass
+class MixContext:
+    """What one chunk's mixing needs; every tensor has batch size B."""
+
+    x_ref: Tensor        # (B, 1, A) reference in the policy's normalised action space (broadcast over the horizon)
+    valid: Tensor        # (B,) bool: this element has a usable reference
+    a_max: Tensor        # (B,) DAIM's alpha_max (Eq. 13) from this chunk's object dynamics
+    u: Tensor            # (B,) dynamic factor (Eq. 14)
+
+
+class MixingScheduler:
+    """Proxy around a diffusers scheduler that blends each step's output toward a reference.
+
+    Every attribute other than ``step`` / ``set_timesteps`` is the wrapped scheduler's, so training
+    code (``add_noise``, ``config``) is untouched.
+    """
+
+    def __init__(self, inner, cfg: DAIMConfig):
+        self.inner = inner
+        self.cfg = cfg
+        self.context: MixContext | None = None
+        self.k = 0                     # denoising steps performed since set_timesteps
+        self.n_steps = 0               # K
+        self.alpha_trace: list[Tensor] = []  # weight applied after each step of the last chunk, (B,) each
+        self._inject_after: int | None = None
+        self._inject_t: int | None = None
+        self._weights: Tensor | None = None
+        self._any_weight = False
+
+    def __getattr__(self, name):  # only reached for names this proxy does not define
+        return getattr(self.inner, name)
+
+    def set_timesteps(self, num_inference_steps, *args, **kwargs):
+        self.inner.set_timesteps(num_inference_steps, *args, **kwargs)
+        self.k = 0
+        self.n_steps = len(self.inner.timesteps)
+        self.alpha_trace = []
+        self._weights = None
+        if self.context is not None and self.cfg.mixer != "forward_diffuse":
+            # every step's weight at once: (K, B, 1, 1), so each step costs two multiply-adds
+            w = torch.stack([self.weight(k) for k in range(1, self.n_steps + 1)])
+            self._weights = w[:, :, None, None]
+            self._any_weight = bool((w > 0).any())
+        self._plan_forward_diffusion()
+
+    def _plan_forward_diffusion(self) -> None:
+        """forward_diffuse: after the step that reaches the first timestep <= ratio * T, replace the
+        sample of each valid element with its reference diffused forward to that timestep."""
+        self._inject_after = self._inject_t = None
+        if self.context is None or self.cfg.mixer != "forward_diffuse":
+            return
+        t_start = self.cfg.forward_ratio * self.inner.config.num_train_timesteps
+        ts = [int(t) for t in self.inner.timesteps]
+        for i, t in enumerate(ts):
+            if t <= t_start and i > 0:
+                self._inject_after, self._inject_t = i, t  # after step k = i the sample sits at timestep ts[i]
+                return
+
+    def weight(self, k: int) -> Tensor:
+        """(B,) weight of the reference after step k for the configured mixer (0 where invalid)."""
+        ctx, cfg = self.context, self.cfg
+        zeros = torch.zeros_like(ctx.a_max)
+        if cfg.mixer in ("none", "forward_diffuse"):
+            w = zeros
+        elif cfg.mixer == "teleop":
+            w = torch.ones_like(ctx.a_max)
+        elif cfg.mixer == "switch":
+            late = (k / self.n_steps) > cfg.switch_step_fraction
+            w = (ctx.u < cfg.switch_u).to(ctx.a_max.dtype) * float(late)
+        else:  # daim, Eq. 12
+            w = ctx.a_max * cosine_ramp(k, self.n_steps)
+        return torch.where(ctx.valid, w, zeros)
+
+    def step(self, model_output, timestep, sample, *args, **kwargs):
+        out = self.inner.step(model_output, timestep, sample, *args, **kwargs)
+        if self.context is None:
+            return out
+        self.k += 1
+        as_tuple = isinstance(out, tuple)
+        x_hat = out[0] if as_tuple else out.prev_sample
+        mixed = self._mix(x_hat)
+        if as_tuple:
+            return (mixed, *out[1:])
+        out.prev_sample = mixed
+        return out
+
+    def _mix(self, x_hat: Tensor) -> Tensor:
+        ctx = self.context
+        if self.cfg.mixer == "forward_diffuse":
+            self.alpha_trace.append(torch.zeros_like(ctx.a_max))
+            if self.k == self._inject_after and bool(ctx.valid.any()):
+                t = torch.full((x_hat.shape[0],), self._inject_t, dtype=torch.long, device=x_hat.device)
+                ref = ctx.x_ref.to(x_hat.dtype).expand_as(x_hat)
+                noised = self.inner.add_noise(ref, torch.randn_like(ref), t)
+                return torch.where(ctx.valid[:, None, None], noised, x_hat)
+            return x_hat
+        a = self._weights[self.k - 1]
+        self.alpha_trace.append(a[:, 0, 0])
+        if not self._any_weight:
+            return x_hat
+        # Eq. 11 in convex form: exact x^ where a = 0 (the reference is finite: zeros where invalid)
+        return (1.0 - a) * x_hat + a * ctx.x_ref
+
+
+# ---- action normalisation (the reference must live where the policy denoises) ----------------------
+
+def action_normalizer_from_stats(stats: dict, mode: str, eps: float = 1e-8) -> Callable[[Tensor], Tensor]:
+    """env action -> policy-normalised action, LeRobot's formulas (``MIN_MAX``, ``MEAN_STD``, ``IDENTITY``)."""
+    mode = str(getattr(mode, "value", mode)).upper()
+    if mode == "IDENTITY":
+        return lambda x: x
+    if mode == "MIN_MAX":
+        lo, hi = torch.as_tensor(stats["min"]), torch.as_tensor(stats["max"])
+        denom = hi - lo
+        denom = torch.where(denom == 0, torch.full_like(denom, eps), denom)
+        return lambda x: 2.0 * (x - lo.to(x)) / denom.to(x) - 1.0
+    if mode == "MEAN_STD":
+        mean, std = torch.as_tensor(stats["mean"]), torch.as_tensor(stats["std"])
+        return lambda x: (x - mean.to(x)) / (std.to(x) + eps)
+    raise ValueError(f"action normalisation {mode!r} is not supported by the DAIM hook (MIN_MAX, MEAN_STD, IDENTITY)")
+
+
+def action_normalizer_from_processor(preprocessor) -> Callable[[Tensor], Tensor]:
+    """Find the normaliser step of a LeRobot policy preprocessor and reuse its action stats/mode."""
+    from lerobot.configs.types import FeatureType
+
+    for step in getattr(preprocessor, "steps", []):
+        stats, norm_map = getattr(step, "stats", None), getattr(step, "norm_map", None)
+        if stats and norm_map is not None and ACTION_KEY in stats:
+            mode = norm_map.get(FeatureType.ACTION, "IDENTITY")
+            return action_normalizer_from_stats(stats[ACTION_KEY], mode, getattr(step, "eps", 1e-8))
+    raise ValueError("no normaliser with action stats in this preprocessor: pass action_normalizer= explicitly")
+
+
+# ---- attaching to a policy ----------------------------------------------------------------------------
+
+def find_diffusion_model(policy) -> torch.nn.Module:
+    """The module that owns ``noise_scheduler`` and runs the denoising loop (``policy.diffusion`` for LeRobot)."""
+    model = getattr(policy, "diffusion", None)
+    if model is not None and hasattr(model, "noise_scheduler"):
+        return model
+    for module in policy.modules():
+        if hasattr(module, "noise_scheduler") and hasattr(module, "conditional_sample"):
+            return module
+    raise TypeError(f"{type(policy).__name__} has no diffusion model with a noise_scheduler: DAIM needs a "
+                    "diffusion-family policy (diffusion, dp3, dp_u3r)")
+
+
+class DAIMHandle:
+    """What ``attach_daim`` returns: the live config and the last chunk's weights, plus ``detach()``."""
+
+    def __init__(self, policy, cfg: DAIMConfig, action_normalizer: Callable[[Tensor], Tensor] | None):
+        self.policy = policy
+        self.model = find_diffusion_model(policy)
+        self.action_normalizer = action_normalizer or (lambda x: x)
+        self._orig_predict = policy.predict_action_chunk
+        self._orig_select = policy.select_action
+        inner = self.model.noise_scheduler
+        self.scheduler = inner if isinstance(inner, MixingScheduler) else MixingScheduler(inner, cfg)
+        self.scheduler.cfg = cfg
+        self.model.noise_scheduler = self.scheduler
+        policy.predict_action_chunk = self.predict_action_chunk
+        policy.select_action = self.select_action
+        self.last_valid: Tensor | None = None
+        self.last_a_max: Tensor | None = None
+        self.n_chunks = 0
+        self.n_flushes = 0
+        self._warned_missing = False
+
+    @property
+    def cfg(self) -> DAIMConfig:
+        return self.scheduler.cfg
+
+    @cfg.setter
+    def cfg(self, value: DAIMConfig) -> None:
+        self.scheduler.cfg = value
+
+    @property
+    def alpha_trace(self) -> list[Tensor]:
+        return self.scheduler.alpha_trace
+
+    @property
+    def last_alpha(self) -> Tensor | None:
+        """(B,) weight applied at the last denoising step of the last chunk (what the executed action saw)."""
+        return self.scheduler.alpha_trace[-1] if self.scheduler.alpha_trace else None
+
+    def detach(self) -> None:
+        self.model.noise_scheduler = self.scheduler.inner
+        self.policy.predict_action_chunk = self._orig_predict
+        self.policy.select_action = self._orig_select
+
+    def build_context(self, batch: dict) -> MixContext | None:
+        """Reference, validity and dynamics of this batch; None when the batch carries no reference."""
+        if TELEOP_ACTION_KEY not in batch:
+            if not self._warned_missing and self.cfg.mixer != "none":
+                _log.warning("DAIM is attached but the batch has no %r: running the policy alone "
+                             "(attach an operator to the env)", TELEOP_ACTION_KEY)
+                self._warned_missing = True
+            return None
+        ref = torch.as_tensor(batch[TELEOP_ACTION_KEY]).float()
+        if ref.ndim == 3:  # (B, n_obs_steps, A): the newest
+            ref = ref[:, -1]
+        valid = torch.isfinite(ref).all(dim=-1)
+        if TELEOP_VALID_KEY in batch:
+            flag = torch.as_tensor(batch[TELEOP_VALID_KEY]).reshape(ref.shape[0], -1)[:, -1]
+            valid = valid & (flag > 0.5)
+        ref = torch.where(valid[:, None], ref, torch.zeros_like(ref))
+        x_ref = self.action_normalizer(ref)[:, None, :]
+        if OBJECT_DYNAMICS_KEY in batch:
+            dyn = torch.as_tensor(batch[OBJECT_DYNAMICS_KEY]).reshape(ref.shape[0], -1)[:, -6:].double()
+            lin, ang = dyn[:, :3].norm(dim=-1), dyn[:, 3:6].norm(dim=-1)
+        elif self.cfg.mixer in ("daim", "switch"):
+            raise KeyError(f"the {self.cfg.mixer!r} mixer needs the object's velocity under {OBJECT_DYNAMICS_KEY!r} "
+                           "(operator_wrapper adds it; dynamics_source='estimate' when the state is not privileged)")
+        else:
+            lin = ang = torch.zeros(ref.shape[0], dtype=torch.float64)
+        cfg = self.cfg
+        u = cfg.beta_v * lin / cfg.v0 + cfg.beta_w * ang / cfg.w0        # Eq. 14
+        a_max = torch.sigmoid(cfg.u0 - u)                                # Eq. 13
+        a_max = torch.where(torch.isfinite(a_max), a_max, torch.zeros_like(a_max))  # unknown dynamics: policy
+        return MixContext(x_ref=x_ref, valid=valid, a_max=a_max.float().to(ref.device), u=u.float().to(ref.device))
+
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict, noise: Tensor | None = None, **kwargs) -> Tensor:
+        ctx = None if self.cfg.mixer == "none" else self.build_context(batch)
+        self.scheduler.context = ctx
+        self.last_valid = None if ctx is None else ctx.valid
+        self.last_a_max = None if ctx is None else ctx.a_max
+        if ctx is None:
+            self.scheduler.alpha_trace = []
+        try:
+            return self._orig_predict(batch, noise=noise, **kwargs)
+        finally:
+            self.scheduler.context = None
+            self.n_chunks += 1
+
+    @torch.no_grad()
+    def select_action(self, batch: dict, noise: Tensor | None = None, **kwargs) -> Tensor:
+        self._flush_on_validity_change(batch)
+        return self._orig_select(batch, noise=noise, **kwargs)
+
+    def _flush_on_validity_change(self, batch: dict) -> None:
+        """A reference that appears or vanishes invalidates the queued chunk (fallback within one tick)."""
+        queues = getattr(self.policy, "_queues", None)
+        if not queues or ACTION_KEY not in queues or len(queues[ACTION_KEY]) == 0:
+            return
+        now = _batch_validity(batch)
+        if self.last_valid is None:
+            was = None
+        else:
+            was = self.last_valid
+        if (was is None) != (now is None) or (now is not None and was is not None
+                                              and (now.shape != was.shape or bool((now != was).any()))):
+            queues[ACTION_KEY].clear()
+            self.n_flushes += 1
+
+
+def _batch_validity(batch: dict) -> Tensor | None:
+    if TELEOP_ACTION_KEY not in batch:
+        return None
+    ref = torch.as_tensor(batch[TELEOP_ACTION_KEY])
+    if ref.ndim == 3:
+        ref = ref[:, -1]
+    valid = torch.isfinite(ref).all(dim=-1)
+    if TELEOP_VALID_KEY in batch:
+        valid = valid & (torch.as_tensor(batch[TELEOP_VALID_KEY]).reshape(ref.shape[0], -1)[:, -1] > 0.5)
+    return valid
+
+
+def attach_daim(policy, cfg: DAIMConfig | None = None, action_normalizer: Callable[[Tensor], Tensor] | None = None,
+                preprocessor=None) -> DAIMHandle:
+    """Wrap a loaded diffusion-family policy so its denoising loop runs ``cfg.mixer``.
+
+    ``action_normalizer`` (or ``preprocessor``, whose normaliser stats are reused) maps the env-space
+    reference into the policy's normalised action space; without either the identity is used.
+    Calling it again on the same policy replaces the config (the scheduler is wrapped once).
+    """
+    cfg = cfg or DAIMConfig()
+    if action_normalizer is None and preprocessor is not None:
+        action_normalizer = action_normalizer_from_processor(preprocessor)
+    existing = getattr(policy, "_daim_handle", None)
+    if existing is not None:
+        existing.cfg = cfg
+        if action_normalizer is not None:
+            existing.action_normalizer = action_normalizer
+        return existing
+    handle = DAIMHandle(policy, cfg, action_normalizer)
+    policy._daim_handle = handle
+    return handle
+
+
+def expected_final_alpha(lin_speed: float, ang_speed: float, cfg: DAIMConfig) -> float:
+    """alpha(K) for one object state: what weight the executed action gives the reference (for logs/docs)."""
+    if cfg.mixer == "teleop":
+        return 1.0
+    if cfg.mixer in ("none", "forward_diffuse"):
+        return 0.0
+    if cfg.mixer == "switch":
+        return float(dynamic_factor(lin_speed, ang_speed, cfg) < cfg.switch_u)
+    return float(alpha_max(lin_speed, ang_speed, cfg)) * (1.0 - math.cos(math.pi / 2.0))

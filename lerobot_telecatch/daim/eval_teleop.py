@@ -1,0 +1,226 @@
+"""``telecatch eval-teleop``: Tele-Pure vs policy-only vs Tele-Catch success tables with the synthetic
+operator (paper Tables 1, 3, 4 and the beta sweep), from any LeRobot diffusion-family checkpoint.
+
+Methods evaluated per object x ``trials`` seeded episodes (the same env seeds for every method):
+  ``tele_pure``            the operator drives (its retargeted glove action is executed);
+  ``policy:<name>``        the checkpoint alone (mixer ``none``);
+  ``<mixer>:<name>``       the checkpoint with the operator's reference mixed in by ``<mixer>``
+                           (``daim`` = Tele-Catch; ``switch``, ``forward_diffuse``, ``teleop`` baselines);
+  ``daim:<name>:bv=..``    DAIM with swept beta_v / beta_w.
+Outputs in ``out``: ``results.json`` (every rate with counts and Wilson 95% CI), ``results.md``
+(the paper's layout: one row per method, one column per object, then the mean), ``results.png``.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .schedule import DAIMConfig
+
+_log = logging.getLogger(__name__)
+
+
+@dataclass
+class EvalTeleopConfig:
+    hand: str = "shadow"
+    objects: list[str] = field(default_factory=lambda: ["train"])  # names, or "train" / "unseen"
+    trials: int = 15
+    seed: int = 0                          # env seeds are seed + 1000 * object index + trial
+    operator: str = "novice"
+    operator_seed: int = 0
+    launch_mode: str = "throw"
+    episode_length: int = 50
+    # checkpoints: name -> pretrained path (a LeRobot policy dir: diffusion, dp3 or dp_u3r)
+    policies: dict[str, str] = field(default_factory=dict)
+    mixers: list[str] = field(default_factory=lambda: ["daim"])
+    include_tele_pure: bool = True
+    include_policy_only: bool = True
+    beta_v_sweep: list[float] = field(default_factory=list)  # e.g. [1, 10, 20] (paper)
+    beta_w_sweep: list[float] = field(default_factory=list)  # e.g. [0.05, 0.1, 0.15]
+    n_action_steps: int | None = None      # override the checkpoint's (small = reacts to the glove sooner)
+    device: str = "cpu"
+    out: str = "outputs/eval_teleop"
+    plot: bool = True
+
+
+def resolve_objects(objects: list[str]) -> list[str]:
+    from lerobot_env_telecatch.objects import TRAIN_OBJECTS, UNSEEN_OBJECTS
+
+    out: list[str] = []
+    for name in objects:
+        out += list({"train": TRAIN_OBJECTS, "unseen": UNSEEN_OBJECTS}.get(name, [name]))
+    return out
+
+
+# ---- policies --------------------------------------------------------------------------------------
+
+@dataclass
+class LoadedPolicy:
+    name: str
+    policy: object
+    preprocessor: object
+    postprocessor: object
+    needs_point_cloud: bool
+
+
+def load_policy(name: str, path: str, device: str = "cpu", n_action_steps: int | None = None) -> LoadedPolicy:
+    import lerobot_telecatch.plugins  # noqa: F401  (registers dp3 / dp_u3r)
+    from lerobot.configs.policies import PreTrainedConfig
+    from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+
+    cfg = PreTrainedConfig.from_pretrained(path)
+    cfg.device = device
+    if n_action_steps is not None:
+        cfg.n_action_steps = n_action_steps
+    policy = get_policy_class(cfg.type).from_pretrained(path, config=cfg)
+    policy.eval()
+    pre, post = make_pre_post_processors(cfg, pretrained_path=path,
+                                         preprocessor_overrides={"device_processor": {"device": device}})
+    return LoadedPolicy(name, policy, pre, post, "observation.point_cloud" in cfg.input_features)
+
+
+def policy_step(lp: LoadedPolicy, obs: dict) -> np.ndarray:
+    """One env observation (unbatched) -> one env action, through LeRobot's processors."""
+    import torch
+    from lerobot.envs.utils import preprocess_observation
+
+    batch = preprocess_observation({k: np.asarray(v)[None] for k, v in obs.items()})
+    batch = lp.preprocessor(batch)
+    with torch.no_grad():
+        action = lp.policy.select_action(batch)
+    action = lp.postprocessor(action)
+    return np.asarray(action.detach().cpu().numpy()[0], dtype=np.float64)
+
+
+# ---- episodes ----------------------------------------------------------------------------------------
+
+@dataclass
+class Method:
+    label: str
+    policy: str | None              # None = tele_pure
+    daim: DAIMConfig | None = None
+
+
+def build_methods(cfg: EvalTeleopConfig) -> list[Method]:
+    methods = [Method("Tele-Pure", None)] if cfg.include_tele_pure else []
+    for name in cfg.policies:
+        if cfg.include_policy_only:
+            methods.append(Method(f"policy:{name}", name, DAIMConfig(mixer="none")))
+        for mixer in cfg.mixers:
+            label = f"Tele-Catch({name})" if mixer == "daim" else f"{mixer}:{name}"
+            methods.append(Method(label, name, DAIMConfig(mixer=mixer)))
+        for bv in cfg.beta_v_sweep:
+            methods.append(Method(f"daim:{name}:beta_v={bv:g}", name, DAIMConfig(beta_v=bv)))
+        for bw in cfg.beta_w_sweep:
+            methods.append(Method(f"daim:{name}:beta_w={bw:g}", name, DAIMConfig(beta_w=bw)))
+    return methods
+
+
+def make_env(cfg: EvalTeleopConfig, obj: str, drives: bool, point_cloud: bool):
+    from lerobot_env_telecatch.operator_wrapper import make_teleop_env
+
+    return make_teleop_env(operator=cfg.operator, operator_seed=cfg.operator_seed, operator_drives=drives,
+                           hand=cfg.hand, object=obj, launch_mode=cfg.launch_mode,
+                           episode_steps=cfg.episode_length, point_cloud=point_cloud, render_mode=None)
+
+
+def run_episode(env, seed: int, lp: LoadedPolicy | None) -> dict:
+    obs, _ = env.reset(seed=seed)
+    if lp is not None:
+        lp.policy.reset()
+    alphas, info, done = [], {}, False
+    while not done:
+        action = np.zeros(env.unwrapped.n_actions) if lp is None else policy_step(lp, obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        handle = getattr(lp.policy, "_daim_handle", None) if lp is not None else None
+        if handle is not None and handle.last_alpha is not None:
+            alphas.append(float(handle.last_alpha[0]))
+        done = terminated or truncated
+    return {"success": bool(info.get("is_success", False)), "dropped": bool(info.get("dropped", False)),
+            "mean_alpha": float(np.mean(alphas)) if alphas else None}
+
+
+def evaluate(cfg: EvalTeleopConfig) -> dict:
+    from lerobot_telecatch.stats import Rate
+
+    from .denoise_hook import attach_daim
+
+    objects = resolve_objects(cfg.objects)
+    loaded = {n: load_policy(n, p, cfg.device, cfg.n_action_steps) for n, p in cfg.policies.items()}
+    results: dict = {"config": {k: v for k, v in vars(cfg).items()}, "methods": {}}
+    for method in build_methods(cfg):
+        lp = loaded.get(method.policy) if method.policy else None
+        if lp is not None:
+            attach_daim(lp.policy, method.daim, preprocessor=lp.preprocessor)
+        per_obj = {}
+        t0 = time.perf_counter()
+        for oi, obj in enumerate(objects):
+            env = make_env(cfg, obj, drives=lp is None, point_cloud=bool(lp and lp.needs_point_cloud))
+            outcomes = [run_episode(env, cfg.seed + 1000 * oi + k, lp) for k in range(cfg.trials)]
+            env.close()
+            wins = sum(o["success"] for o in outcomes)
+            per_obj[obj] = Rate(wins, len(outcomes)).as_dict()
+        total = Rate(sum(r["successes"] for r in per_obj.values()), sum(r["trials"] for r in per_obj.values()))
+        results["methods"][method.label] = {"objects": per_obj, "mean": total.as_dict(),
+                                            "seconds": round(time.perf_counter() - t0, 1)}
+        _log.info("%s: %s", method.label, total.fmt())
+    return results
+
+
+def markdown_table(results: dict) -> str:
+    methods = results["methods"]
+    if not methods:
+        return "(no methods)\n"
+    objects = list(next(iter(methods.values()))["objects"])
+    head = "| method | " + " | ".join(objects) + " | mean [95% CI] (n) |"
+    lines = [head, "|" + "---|" * (len(objects) + 2)]
+    for label, m in methods.items():
+        cells = [f"{100 * m['objects'][o]['rate']:.1f}" for o in objects]
+        mean = m["mean"]
+        lines.append(f"| {label} | " + " | ".join(cells) + f" | {100 * mean['rate']:.1f} "
+                     f"[{100 * mean['ci95_low']:.1f}, {100 * mean['ci95_high']:.1f}] ({mean['successes']}/{mean['trials']}) |")
+    return "\n".join(lines) + "\n"
+
+
+def plot(results: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = list(results["methods"])
+    means = [results["methods"][k]["mean"] for k in labels]
+    rate = np.array([100 * m["rate"] for m in means])
+    err = np.array([[100 * (m["rate"] - m["ci95_low"]) for m in means], [100 * (m["ci95_high"] - m["rate"]) for m in means]])
+    fig, ax = plt.subplots(figsize=(max(4, 1.2 * len(labels)), 3.5))
+    ax.bar(range(len(labels)), rate, yerr=err, capsize=4, color="#4a78b5")
+    ax.set_xticks(range(len(labels)), labels, rotation=30, ha="right")
+    ax.set_ylabel("success rate (%) with 95% CI")
+    ax.set_ylim(0, 100)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def run(cfg: EvalTeleopConfig) -> int:
+    logging.basicConfig(level=logging.INFO)
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results = evaluate(cfg)
+    (out / "results.json").write_text(json.dumps(results, indent=2, default=str))
+    table = markdown_table(results)
+    header = (f"# Teleoperation success ({cfg.hand}, operator `{cfg.operator}`, {cfg.trials} trials per object, "
+              f"launch `{cfg.launch_mode}`)\n\nCells: success rate (%). Mean: pooled over objects, Wilson 95% CI.\n\n")
+    (out / "results.md").write_text(header + table)
+    if cfg.plot and results["methods"]:
+        plot(results, out / "results.png")
+    print(table)
+    return 0
+
+
+__all__ = ["EvalTeleopConfig", "evaluate", "run", "load_policy", "policy_step", "markdown_table"]

@@ -1,0 +1,171 @@
+"""The mixer inside LeRobot's diffusion denoising loop (attach_daim), on a small random-weight policy."""
+import math
+
+import pytest
+import torch
+
+from lerobot_telecatch.daim.denoise_hook import (OBJECT_DYNAMICS_KEY, TELEOP_ACTION_KEY, TELEOP_VALID_KEY,
+                                                 action_normalizer_from_processor, action_normalizer_from_stats,
+                                                 attach_daim)
+from lerobot_telecatch.daim.schedule import DAIMConfig, alpha_max
+from lerobot_telecatch.daim.testing import tiny_diffusion_policy
+
+torch.set_num_threads(1)
+A, H, NOBS = 26, 16, 2
+
+
+@pytest.fixture(scope="module")
+def policy():
+    return tiny_diffusion_policy(seed=0, action_dim=A, horizon=H, n_obs_steps=NOBS)
+
+
+def _batch(speed=0.0, valid=1.0, ref=None, b=2):
+    g = torch.Generator().manual_seed(1)
+    batch = {"observation.state": torch.randn(b, NOBS, 30, generator=g),
+             "observation.environment_state": torch.randn(b, NOBS, 31, generator=g),
+             TELEOP_ACTION_KEY: ref if ref is not None else torch.rand(b, A, generator=g) * 2 - 1,
+             TELEOP_VALID_KEY: torch.full((b, 1), valid),
+             OBJECT_DYNAMICS_KEY: torch.tensor([[0.0, 0.0, -speed, 0.0, 0.0, 0.0]] * b)}
+    return batch
+
+
+def _noise(b=2):
+    return torch.randn(b, H, A, generator=torch.Generator().manual_seed(7))
+
+
+def _plain(policy, batch):
+    handle = getattr(policy, "_daim_handle", None)
+    if handle is not None:
+        handle.detach()
+        policy._daim_handle = None
+    return policy.predict_action_chunk(batch, noise=_noise(batch["observation.state"].shape[0]))
+
+
+def test_alpha_zero_reproduces_policy_exactly(policy):
+    batch = _batch()
+    expected = _plain(policy, batch)
+    for cfg, b in ((DAIMConfig(mixer="none"), batch), (DAIMConfig(mixer="daim"), _batch(valid=0.0)),
+                   (DAIMConfig(mixer="switch"), _batch(speed=3.0))):
+        handle = attach_daim(policy, cfg)
+        out = policy.predict_action_chunk(b, noise=_noise())
+        assert torch.equal(out, expected), cfg.mixer
+        handle.detach()
+        policy._daim_handle = None
+
+
+def test_alpha_one_every_step_returns_reference(policy):
+    batch = _batch()
+    attach_daim(policy, DAIMConfig(mixer="teleop"))
+    out = policy.predict_action_chunk(batch, noise=_noise())
+    ref = batch[TELEOP_ACTION_KEY]
+    assert torch.equal(out, ref[:, None, :].expand_as(out))
+    trace = policy._daim_handle.alpha_trace
+    assert len(trace) == 10 and all(torch.equal(a, torch.ones(2)) for a in trace)
+    _plain(policy, batch)
+
+
+def test_daim_at_rest_schedule_inside_loop(policy):
+    batch = _batch(speed=0.0)
+    expected = _plain(policy, batch)
+    handle = attach_daim(policy, DAIMConfig())
+    out = policy.predict_action_chunk(batch, noise=_noise())
+    trace = torch.stack(handle.alpha_trace)[:, 0]
+    a_max = alpha_max(0.0, 0.0, DAIMConfig())
+    K = 10
+    want = torch.tensor([a_max * (1 - math.cos(math.pi * k / (2 * K))) for k in range(1, K + 1)], dtype=torch.float32)
+    assert torch.allclose(trace, want, atol=1e-6)
+    assert bool((trace[1:] > trace[:-1]).all())      # smallest at the first (noisiest) step, largest last
+    assert handle.last_alpha[0].item() == pytest.approx(a_max, abs=1e-6)
+    ref = batch[TELEOP_ACTION_KEY][:, None, :]
+    # the executed chunk moved toward the reference
+    assert (out - ref).abs().mean() < (expected - ref).abs().mean()
+    _plain(policy, batch)
+
+
+def test_fast_object_keeps_policy(policy):
+    batch = _batch(speed=2.5)  # u = 25: alpha_max ~ 4e-11
+    expected = _plain(policy, batch)
+    attach_daim(policy, DAIMConfig())
+    out = policy.predict_action_chunk(batch, noise=_noise())
+    assert torch.allclose(out, expected, atol=1e-6)
+    _plain(policy, batch)
+
+
+def test_switch_slow_object_hands_over(policy):
+    batch = _batch(speed=0.0)
+    handle = attach_daim(policy, DAIMConfig(mixer="switch"))
+    out = policy.predict_action_chunk(batch, noise=_noise())
+    trace = torch.stack(handle.alpha_trace)[:, 0]
+    assert trace.tolist() == [0.0] * 5 + [1.0] * 5
+    assert torch.equal(out, batch[TELEOP_ACTION_KEY][:, None, :].expand_as(out))
+    _plain(policy, batch)
+
+
+def test_forward_diffuse_changes_output_and_falls_back(policy):
+    batch = _batch()
+    expected = _plain(policy, batch)
+    attach_daim(policy, DAIMConfig(mixer="forward_diffuse"))
+    torch.manual_seed(3)
+    out1 = policy.predict_action_chunk(batch, noise=_noise())
+    torch.manual_seed(3)
+    out2 = policy.predict_action_chunk(batch, noise=_noise())
+    assert torch.equal(out1, out2) and not torch.allclose(out1, expected)
+    assert torch.equal(policy.predict_action_chunk(_batch(valid=0.0), noise=_noise()), expected)
+    _plain(policy, batch)
+
+
+def test_per_element_validity(policy):
+    batch = _batch()
+    batch[TELEOP_VALID_KEY] = torch.tensor([[1.0], [0.0]])
+    expected = _plain(policy, batch)
+    attach_daim(policy, DAIMConfig(mixer="teleop"))
+    out = policy.predict_action_chunk(batch, noise=_noise())
+    assert torch.equal(out[0], batch[TELEOP_ACTION_KEY][0].expand_as(out[0]))
+    assert torch.equal(out[1], expected[1])
+    _plain(policy, batch)
+
+
+def test_nan_reference_is_ignored(policy):
+    batch = _batch()
+    batch[TELEOP_ACTION_KEY][0, 3] = float("nan")
+    expected = _plain(policy, batch)
+    attach_daim(policy, DAIMConfig(mixer="teleop"))
+    out = policy.predict_action_chunk(batch, noise=_noise())
+    assert torch.isfinite(out).all() and torch.equal(out[0], expected[0])
+    _plain(policy, batch)
+
+
+def test_silent_glove_flushes_queued_chunk_within_one_tick(policy):
+    policy.reset()
+    handle = attach_daim(policy, DAIMConfig(mixer="teleop"))
+    ref = torch.full((1, A), 0.5)
+    obs = _batch(b=1, ref=ref)
+    obs = {k: (v[:, -1] if v.ndim == 3 else v) for k, v in obs.items()}
+    a0 = policy.select_action(dict(obs))
+    assert torch.allclose(a0, ref)  # teleop-only: the reference
+    silent = dict(obs, **{TELEOP_VALID_KEY: torch.zeros(1, 1)})
+    a1 = policy.select_action(silent)  # the very next tick: queue flushed, policy alone
+    assert handle.n_flushes == 1 and not torch.allclose(a1, ref)
+    a2 = policy.select_action(dict(obs))  # reconnect: reference again at once
+    assert handle.n_flushes == 2 and torch.allclose(a2, ref)
+    policy.reset()
+    _plain(policy, _batch())
+
+
+def test_action_normalizer_matches_lerobot_processor():
+    from lerobot.policies.diffusion.processor_diffusion import make_diffusion_pre_post_processors
+    from lerobot.processor import PolicyAction  # noqa: F401  (import check)
+
+    policy = tiny_diffusion_policy(action_dim=4, state_dim=3, env_dim=2)
+    stats = {"action": {"min": torch.tensor([-1.0, -0.5, 0.0, 0.2]), "max": torch.tensor([1.0, 0.5, 2.0, 0.2]),
+                        "mean": torch.zeros(4), "std": torch.ones(4)},
+             "observation.state": {"min": -torch.ones(3), "max": torch.ones(3)},
+             "observation.environment_state": {"min": -torch.ones(2), "max": torch.ones(2)}}
+    pre, post = make_diffusion_pre_post_processors(policy.config, dataset_stats=stats)
+    norm = action_normalizer_from_processor(pre)
+    x = torch.tensor([[0.0, 0.25, 1.0, 0.2]])
+    want = action_normalizer_from_stats(stats["action"], "MIN_MAX")(x)
+    assert torch.allclose(norm(x), want)
+    # round trip through the postprocessor's unnormaliser gives the env action back
+    back = post(norm(x))
+    assert torch.allclose(back[:, :3], x[:, :3], atol=1e-6)

@@ -52,7 +52,7 @@ class SuccessConfig:
     hold_steps: int = 10
     drop_below: float = 0.10
     # "touches": a hand geom within this distance (m) of the object at the end of the control step.
-    # Implemented as MuJoCo margin = gap on the object geoms, so near-contacts are reported but exert no
+    # Implemented as MuJoCo gap (margin 0) on the object geoms, so near-contacts are reported but exert no
     # force; without it a ball resting in the palm "loses contact" on half the steps as it jitters.
     contact_distance: float = 0.005
 

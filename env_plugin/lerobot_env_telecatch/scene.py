@@ -64,10 +64,12 @@ def _add_base(spec: mujoco.MjSpec) -> mujoco.MjsBody:
                   contype=0, conaffinity=0, group=3, mass=0.5)
     for name, kind, axis, rng, kp, kv, force in BASE_JOINTS:
         jtype = mujoco.mjtJoint.mjJNT_SLIDE if kind == "slide" else mujoco.mjtJoint.mjJNT_HINGE
+        # The servo's velocity gain is joint damping, which the Euler integrator treats implicitly
+        # (an actuator kv is explicit and made the light hinges chatter).
         base.add_joint(name=name, type=jtype, axis=list(axis), range=list(rng), limited=True,
-                       damping=1.0, armature=0.01)
+                       damping=1.0 + kv, armature=0.01)
         act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        act.set_to_position(kp=kp, kv=kv)
+        act.set_to_position(kp=kp)
         act.ctrlrange = list(rng)
         act.ctrllimited = True
         act.forcerange = [-force, force]
@@ -108,6 +110,7 @@ def _strip_visual_meshes(spec: mujoco.MjSpec) -> None:
 
 def build_spec(hand: HandModel, obj: ObjectModel, cfg: CatchConfig) -> mujoco.MjSpec:
     spec = mujoco.MjSpec()
+    spec.compiler.degree = False  # BASE_JOINTS ranges are radians (an MjSpec defaults to degrees)
     spec.memory = ARENA_BYTES
     spec.modelname = f"telecatch_{hand.name}_{obj.name}"
     spec.option.timestep = cfg.physics_dt
@@ -129,7 +132,8 @@ def build_spec(hand: HandModel, obj: ObjectModel, cfg: CatchConfig) -> mujoco.Mj
     body.add_freejoint(name="object_free")
     for name in obj.add_to(spec, body):
         geom = spec.geom(name)
-        geom.margin = geom.gap = cfg.success.contact_distance  # near-contacts reported, no force
+        geom.margin = 0.0  # MuJoCo 4: contacts are active within margin, reported out to margin + gap
+        geom.gap = cfg.success.contact_distance  # near-contacts reported, no force
     if not cfg.visual_meshes:
         _strip_visual_meshes(spec)
     return spec

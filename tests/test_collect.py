@@ -1,0 +1,196 @@
+"""``telecatch collect``: a real collection read back with LeRobot and checked frame by frame against the env.
+
+Tiny runs: 2 objects x 3 episodes of 16 steps, a random-weight (but real, rsl-rl exported) expert.
+"""
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from test_collect_support import EPISODE_STEPS, TEST_OBJECTS, make_tiny_expert
+
+REPO = "test/telecatch-collect"
+DT = 1.0 / 60
+
+
+@pytest.fixture(scope="module")
+def expert_dir(tmp_path_factory) -> Path:
+    return make_tiny_expert(tmp_path_factory.mktemp("expert") / "expert")
+
+
+def _cfg(root: Path, expert: Path, **kw):
+    from lerobot_telecatch.expert.collect import CollectConfig
+
+    base = dict(root=str(root), repo_id=REPO, checkpoint=str(expert), objects=list(TEST_OBJECTS),
+                episodes_per_object=3, episode_steps=EPISODE_STEPS, shard_episodes=2, keep_all=True,
+                progress=False, seed=7)
+    base.update(kw)
+    return CollectConfig(**base)
+
+
+@pytest.fixture(scope="module")
+def collected(tmp_path_factory, expert_dir):
+    from lerobot_telecatch.expert.collect import run
+
+    root = tmp_path_factory.mktemp("collect") / "ds"
+    assert run(_cfg(root, expert_dir)) == 0
+    return root
+
+
+def _episodes(root: Path) -> list[dict]:
+    return [json.loads(line) for line in (root / "meta" / "telecatch_episodes.jsonl").read_text().splitlines()]
+
+
+def _resimulate(expert_dir: Path, meta: dict) -> dict:
+    """Roll the env + expert again from the episode's recorded seed; what the env produced, per step."""
+    from lerobot_env_telecatch.catch_env import TelecatchEnv
+    from lerobot_env_telecatch.config import CatchConfig
+    from lerobot_env_telecatch.objects import get_object
+    from lerobot_telecatch.expert.checkpoint import ExpertPolicy
+    from lerobot_telecatch.expert.evaluate import run_expert_episode
+
+    expert = ExpertPolicy.load(expert_dir)
+    env = TelecatchEnv(hand="shadow", object=get_object(meta["object"]),
+                       config=CatchConfig(episode_steps=EPISODE_STEPS, visual_meshes=False), render_mode=None)
+    out = defaultdict(list)
+
+    def on_step(obs, action, reward, terminated, truncated, info):
+        out["observation.state"].append(obs["agent_pos"])
+        out["observation.environment_state"].append(obs["environment_state"])
+        out["observation.point_cloud"].append(obs["point_cloud"])
+        out["action"].append(action)
+        out["next.reward"].append([reward])
+        out["next.success"].append([info["is_success"]])
+        out["next.done"].append([terminated or truncated])
+        out["dropped"].append(info["dropped"])
+
+    run_expert_episode(env, expert, list(expert.meta.objects).index(meta["object"]), len(expert.meta.objects),
+                       meta["seed"], on_step)
+    out["final_env_state"] = env.environment_state()
+    env.close()
+    return {k: np.asarray(v) for k, v in out.items()}
+
+
+def test_reads_back_frame_by_frame_with_delta_timestamps(collected, expert_dir):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from lerobot_telecatch.expert.quality import quality_from_env_states
+
+    episodes = _episodes(collected)
+    assert [e["episode_index"] for e in episodes] == list(range(6))
+    # 5:1 per object -> with 3 episodes: the last slot of each object is val; train episodes come first
+    assert [(e["split"], e["object"], e["slot"]) for e in episodes] == (
+        [("train", o, s) for o in TEST_OBJECTS for s in (0, 1)] + [("val", o, 2) for o in TEST_OBJECTS])
+    delta = {"observation.state": [-DT, 0.0], "action": [0.0, DT, 2 * DT]}
+    ds = LeRobotDataset(REPO, root=collected, delta_timestamps=delta)
+    assert ds.meta.total_episodes == 6 and ds.fps == 60 and ds.meta.robot_type == "shadow"
+    assert ds.meta.features["observation.point_cloud"]["shape"] == (1300, 3)
+    assert "object_lin_vel_z" in ds.meta.features["observation.environment_state"]["names"]
+    by_episode = defaultdict(dict)
+    for i in range(len(ds)):
+        item = ds[i]
+        by_episode[int(item["episode_index"])][int(item["frame_index"])] = item
+    from lerobot_env_telecatch.objects import get_object
+
+    n_checked = 0
+    for meta in episodes:
+        sim = _resimulate(expert_dir, meta)
+        T = len(sim["action"])
+        frames = by_episode[meta["episode_index"]]
+        assert sorted(frames) == list(range(T)) and T == meta["n_frames"]
+        for t in range(T):
+            item = frames[t]
+            for key in ("observation.environment_state", "observation.point_cloud", "next.reward", "next.success",
+                        "next.done"):
+                np.testing.assert_array_equal(item[key].numpy(), sim[key][t].astype(item[key].numpy().dtype),
+                                              err_msg=f"{key} ep {meta['episode_index']} t {t}")
+            # delta_timestamps: state at t-1 and t, actions t, t+1, t+2 (padded past the episode's ends)
+            for k, dt in enumerate((-1, 0)):
+                pad = bool(item["observation.state_is_pad"][k])
+                assert pad == (t + dt < 0)
+                if not pad:
+                    np.testing.assert_array_equal(item["observation.state"][k].numpy(),
+                                                  sim["observation.state"][t + dt].astype(np.float32))
+            for k in range(3):
+                pad = bool(item["action_is_pad"][k])
+                assert pad == (t + k >= T)
+                if not pad:
+                    np.testing.assert_array_equal(item["action"][k].numpy(), sim["action"][t + k].astype(np.float32))
+            assert int(item["episode_split"]) == (meta["split"] == "val")
+            assert item["task"] == get_object(meta["object"]).task
+            n_checked += 1
+        # the recorded verdict is Q(tau) of what the env produced
+        v = quality_from_env_states(sim["dropped"], sim["final_env_state"], meta["delta"])
+        assert v.accepted == meta["q_accepted"] and v.dropped == meta["dropped"]
+        assert v.final_distance == pytest.approx(meta["final_object_palm_distance"], abs=1e-12)
+        assert bool(sim["next.done"][-1][0])
+    assert n_checked == ds.meta.total_frames == len(ds)
+
+
+def test_metadata_card_and_split_lists(collected):
+    col = json.loads((collected / "meta" / "telecatch_collection.json").read_text())
+    assert col["hand"] == "shadow" and col["objects"] == TEST_OBJECTS
+    assert col["split_episodes"] == {"train": [0, 1, 2, 3], "val": [4, 5]}
+    info = json.loads((collected / "meta" / "info.json").read_text())
+    assert info["splits"] == {"train": "0:4", "val": "4:6"}  # LeRobot's own split field
+    assert col["quality"]["delta_m"] == 0.1 and col["quality"]["filter_enabled"] is False
+    for name in TEST_OBJECTS:
+        c = col["counts"]["per_object"][name]
+        assert (c["kept"], c["train"], c["val"], c["discarded"]) == (3, 2, 1, 0)
+    eps = _episodes(collected)
+    for e in eps:
+        assert {"hand", "object", "seed", "launch_mode", "split", "launch", "randomization"} <= set(e)
+        assert e["launch_mode"] == "throw" and e["hand"] == "shadow"
+    card = (collected / "README.md").read_text()
+    assert card.startswith("---\nlicense: apache-2.0")
+    assert "Q(tau)" in card and "delta = 0.1 m" in card and "keep_all" in card
+    for name in TEST_OBJECTS:
+        assert f"| {name} | catch the falling {name} |" in card
+    assert "`object_lin_vel_x`" in card and "(1300, 3)" in card and "Citation" in card
+    assert not Path(f"{collected}.parts").exists()  # work folder removed after the merge
+
+
+def test_filter_keeps_only_passing_trajectories_and_counts_discards(tmp_path, expert_dir, collected):
+    """Same seed as the keep_all run, so each slot's first attempt is the episode recorded there: delta is
+    chosen between its final distances, and which slots are kept / discarded is known in advance."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from lerobot_telecatch.expert.collect import run
+
+    first = {(e["object"], e["slot"]): e for e in _episodes(collected)}
+    near = sorted(e["final_object_palm_distance"] for e in first.values() if not e["dropped"])
+    assert len(near) >= 2 and near[0] < near[-1], "degenerate fixture: no spread of final distances"
+    delta = 0.5 * (near[0] + near[-1])
+    passes = {k for k, e in first.items() if not e["dropped"] and e["final_object_palm_distance"] < delta}
+    assert 0 < len(passes) < len(first)
+
+    root = tmp_path / "ds"
+    assert run(_cfg(root, expert_dir, keep_all=False, delta=delta, max_attempts=2)) == 0
+    eps = _episodes(root)
+    col = json.loads((root / "meta" / "telecatch_collection.json").read_text())
+    ds = LeRobotDataset(REPO, root=root)
+    assert ds.meta.total_episodes == len(eps) > 0
+    kept = {(e["object"], e["slot"]): e for e in eps}
+    for key, e in kept.items():
+        assert e["q_accepted"] and not e["dropped"] and e["final_object_palm_distance"] < delta
+        # every attempt before the kept one failed Q(tau), and says why
+        assert all(not a["accepted"] and a["reason"] in ("dropped", "too_far") for a in e["attempts"][:-1])
+        assert e["attempts"][0]["seed"] == first[key]["seed"]
+    for key in passes:  # first attempts that pass are kept as they are
+        assert kept[key]["attempt"] == 0 and kept[key]["seed"] == first[key]["seed"]
+        assert kept[key]["final_object_palm_distance"] == first[key]["final_object_palm_distance"]
+    for key in set(first) - passes:  # the others are discarded: refilled by attempt 1 or left empty
+        assert key not in kept or kept[key]["attempt"] == 1
+    for name in TEST_OBJECTS:
+        c = col["counts"]["per_object"][name]
+        n_kept = sum(1 for k in kept if k[0] == name)
+        n_fail_first = sum(1 for k in first if k[0] == name and k not in passes)
+        assert c["kept"] == n_kept and c["kept"] + c["unfilled_slots"] == 3
+        assert c["discarded"] == c["dropped"] + c["too_far"] == c["attempts"] - c["kept"]
+        assert c["discarded"] >= n_fail_first and c["q_passed"] == c["kept"]
+    assert col["counts"]["total"]["discarded"] > 0
+    assert col["quality"] == {**col["quality"], "delta_m": delta, "filter_enabled": True}

@@ -194,4 +194,22 @@ def build_scene(cfg: CatchConfig, obj: ObjectModel | None = None) -> tuple[mujoc
 
         obj = get_object(cfg.object)
     model = build_spec(hand, obj, cfg).compile()
+    _equalise_arm_mass(model)
     return model, index_scene(model, hand, obj)
+
+
+ARM_MASS = 5.5  # kg (base + hand) moved by the base servos, whatever the hand: ShadowHand with forearm + 0.5 kg base
+
+
+def _equalise_arm_mass(model: mujoco.MjModel) -> None:
+    """Make the base carry ``ARM_MASS`` for every hand, so the base servos respond alike.
+
+    A light hand on the same gains shakes with every bit of action noise; the base body takes the
+    difference (at least its own 0.5 kg), its inertia scaled with it.
+    """
+    base = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "base")
+    hand = [b for b in range(model.nbody) if model.body(b).name.startswith(HAND_PREFIX)]
+    target = max(float(model.body_mass[base]), ARM_MASS - float(model.body_mass[hand].sum()))
+    model.body_inertia[base] *= target / model.body_mass[base]
+    model.body_mass[base] = target
+    mujoco.mj_setConst(model, mujoco.MjData(model))

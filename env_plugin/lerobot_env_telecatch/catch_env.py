@@ -1,6 +1,7 @@
 """``TelecatchEnv``: a dexterous hand on a moving base catches a launched object (gymnasium API)."""
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import replace
 
@@ -9,13 +10,13 @@ import mujoco
 import numpy as np
 
 from . import sim_state as S
-from .actions import to_ctrl, validate_action
+from .actions import validate_action
 from .config import CatchConfig, LaunchConfig
 from .objects.base import ObjectModel
 from .point_cloud import CameraConfig, DepthCamera
 from .randomization import (NominalParams, apply_episode_params, noisy_joint_positions, sample_episode_params,
                             sample_launch)
-from .rewards import RewardCoefficients, reward_terms, total_reward, weighted_terms
+from .rewards import FusedReward, RewardCoefficients, reward_terms
 from .scene import N_BASE, build_scene
 from .success import is_dropped, is_holding, is_success, object_palm_distance, update_hold_streak
 
@@ -26,6 +27,7 @@ ENV_STATE_NAMES = (
     + [f"{f}_tip_pos_{a}" for f in ("thumb", "index", "middle", "ring", "little") for a in "xyz"]
 )
 ENV_STATE_DIM = len(ENV_STATE_NAMES)  # 31
+_IDENTITY_QUAT = np.array([1.0, 0.0, 0.0, 0.0])
 
 
 def make_config(hand: str = "shadow", object: str = "ball", launch_mode: str | None = None,
@@ -83,7 +85,49 @@ class TelecatchEnv(gym.Env):
         self.observation_space = gym.spaces.Dict(spaces)
         self._renderer = None
         self._max_episode_steps = self.cfg.episode_steps  # read by lerobot-eval through env.call
+        self._cloud_rng = None     # the point cloud's resampling stream, spawned from np_random per seed
+        self._cloud_parent = None  # the np_random it was spawned from
+        self._setup_fast_paths()
         self._reset_state()
+
+    def _setup_fast_paths(self) -> None:
+        """Addresses and buffers for ``step``. ``_reward_terms`` and ``_observation_reference`` are the
+        straightforward computations they reproduce exactly (tests/test_env_fast_paths.py)."""
+        m, idx = self.model, self.idx
+        self._fused_reward = FusedReward(self.coeffs, self.n_actions - N_BASE)
+        self._agent_qpos = np.concatenate([idx.base_qpos, idx.hand_qpos]).astype(np.int64)
+        self._state_sites = np.concatenate([[idx.palm_site], idx.fingertip_sites]).astype(np.int64)
+        self._contact_codes = S.contact_codes(m, idx).tolist()
+        self._tip_bodies = m.site_bodyid[idx.fingertip_sites].copy()
+        self._tip_roots = m.body_rootid[self._tip_bodies].copy()
+        self._views_of = None  # the MjData the cached views below look into
+        # reset: the nominal hand pose and the initial ctrl
+        jr = m.jnt_range[idx.hand_joint_ids]
+        self._q_low, self._q_high = jr[:, 0].copy(), jr[:, 1].copy()
+        self._q_nominal = 0.5 * (jr[:, 0] + jr[:, 1])
+        self._ctrl0 = 0.5 * (idx.ctrl_low + idx.ctrl_high)
+        self._ctrl0[:N_BASE] = 0.0
+        self._ctrl_low = idx.ctrl_low.copy()
+        # to_ctrl's (a + 1) * 0.5 * (high - low) == (a + 1) * (0.5 * (high - low)): halving is exact
+        self._ctrl_half_span = 0.5 * (idx.ctrl_high - idx.ctrl_low)
+        self._ctrl = np.empty(self.n_actions)
+        self._substeps = self.cfg.substeps
+
+    def _cache_views(self) -> None:
+        """numpy views into ``self.data`` (MjData arrays never move; rebuilt if ``data`` is replaced)."""
+        d, idx = self.data, self.idx
+        oq, od = idx.object_qpos, idx.object_dof
+        self._v_qpos = d.qpos
+        self._v_obj_q = d.qpos[oq: oq + 7]
+        self._v_obj_v = d.qvel[od: od + 3]
+        self._v_obj_w = d.qvel[od + 3: od + 6]
+        self._v_obj_rot = d.xmat[idx.object_body].reshape(3, 3)
+        self._v_site_xpos = d.site_xpos
+        self._v_cvel = d.cvel
+        self._v_com = d.subtree_com
+        self._v_force = d.actuator_force[N_BASE:]
+        self._v_vel = d.actuator_velocity[N_BASE:]
+        self._views_of = d
 
     @property
     def task_description(self) -> str:
@@ -104,7 +148,7 @@ class TelecatchEnv(gym.Env):
         self.hold_streak = 0
         self.dropped = False
         self.palm_z0 = 0.0
-        self.target_quat = np.array([1.0, 0, 0, 0])
+        self.target_quat = _IDENTITY_QUAT.copy()
         self.last_launch = None
         self.episode_params = None
 
@@ -112,20 +156,19 @@ class TelecatchEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         rng = self.np_random
+        if seed is not None or self._cloud_parent is not rng:
+            self._cloud_rng = _spawn(rng)
+            self._cloud_parent = rng
         self._reset_state()
         m, d, idx = self.model, self.data, self.idx
         self.episode_params = sample_episode_params(rng, self.cfg.randomization)
         apply_episode_params(m, self.nominal, idx, self.episode_params)
         mujoco.mj_resetData(m, d)
-        mid_ctrl = 0.5 * (idx.ctrl_low + idx.ctrl_high)
-        d.ctrl[:] = mid_ctrl
-        d.ctrl[:N_BASE] = 0.0
-        jr = m.jnt_range[idx.hand_joint_ids]
-        nominal_q = 0.5 * (jr[:, 0] + jr[:, 1])
+        d.ctrl[:] = self._ctrl0  # mid-range fingers, base at zero
         noise = self.cfg.randomization.joint_position_noise if self.cfg.randomization.enabled else 0.0
-        d.qpos[idx.hand_qpos] = noisy_joint_positions(rng, nominal_q, jr[:, 0], jr[:, 1], noise)
+        d.qpos[idx.hand_qpos] = noisy_joint_positions(rng, self._q_nominal, self._q_low, self._q_high, noise)
         d.qpos[idx.object_qpos: idx.object_qpos + 3] = [0.0, 0.0, -5.0]  # parked while the palm is located
-        mujoco.mj_forward(m, d)
+        mujoco.mj_kinematics(m, d)  # positions only (a full mj_forward here would be overwritten below)
         launch_cfg = self.cfg.launch if not (options and "launch" in options) else options["launch"]
         launch = sample_launch(rng, S.palm_pos(d, idx), launch_cfg)
         self._place_object(launch.pos, launch.quat, launch.lin_vel, launch.ang_vel)
@@ -140,34 +183,78 @@ class TelecatchEnv(gym.Env):
         d.qpos[idx.object_qpos: idx.object_qpos + 3] = pos
         d.qpos[idx.object_qpos + 3: idx.object_qpos + 7] = np.asarray(quat) / np.linalg.norm(quat)
         d.qvel[idx.object_dof: idx.object_dof + 3] = lin_vel
-        mujoco.mj_forward(m, d)
+        mujoco.mj_kinematics(m, d)  # the object's orientation; everything else follows below
         rot = d.xmat[idx.object_body].reshape(3, 3)
         d.qvel[idx.object_dof + 3: idx.object_dof + 6] = rot.T @ np.asarray(ang_vel)
         mujoco.mj_forward(m, d)
 
     def step(self, action):
-        action = validate_action(action, self.n_actions)
-        m, d, idx = self.model, self.data, self.idx
-        d.ctrl[:] = to_ctrl(action, idx.ctrl_low, idx.ctrl_high)
-        for _ in range(self.cfg.substeps):
-            mujoco.mj_step(m, d)
+        # The same numbers as the straightforward code (``validate_action``, ``to_ctrl``,
+        # ``sim_state.contacts``, ``_observation_reference``, ``_reward_terms`` + ``total_reward``),
+        # with few numpy calls: tests/test_env_fast_paths.py checks each one.
+        n = self.n_actions
+        if type(action) is np.ndarray and action.shape == (n,) and action.dtype.kind == "f":
+            a = action if action.dtype == np.float64 else action.astype(np.float64)
+            if not math.isfinite(np.add.reduce(a)):  # a finite sum has no NaN/inf in it
+                a = validate_action(action, n)          # raises, naming the bad entries
+        else:
+            a = validate_action(action, n)
+        m, d = self.model, self.data
+        if self._views_of is not d:
+            self._cache_views()
+        c = self._ctrl  # to_ctrl: low + (clip(a, -1, 1) + 1) * 0.5 * (high - low)
+        np.maximum(a, -1.0, out=c)
+        np.minimum(c, 1.0, out=c)
+        c += 1.0
+        c *= self._ctrl_half_span
+        np.add(c, self._ctrl_low, out=d.ctrl)
+        mujoco.mj_step(m, d, self._substeps)
         self.step_count += 1
-        n_contacts, on_floor = S.contacts(d, idx)
-        obj = S.object_pos(d, idx)
-        dropped_now = not self.dropped and is_dropped(obj[2], self.palm_z0, on_floor, self.cfg.success)
+        # hand-object contacts and object-floor contact (sim_state.contacts)
+        n_contacts, on_floor = 0, False
+        if d.ncon:
+            codes = self._contact_codes
+            for g1, g2 in d.contact.geom.tolist():
+                k = codes[g1] + codes[g2]
+                if k == 3:    # S.CODE_OBJECT + S.CODE_HAND
+                    n_contacts += 1
+                elif k == 9:  # S.CODE_OBJECT + S.CODE_FLOOR
+                    on_floor = True
+        state = self._read_state()
+        st = state.tolist()
+        succ = self.cfg.success
+        dropped_now = not self.dropped and is_dropped(st[2], self.palm_z0, on_floor, succ)
         self.dropped = self.dropped or dropped_now
-        distance = object_palm_distance(obj, S.palm_pos(d, idx))
-        holding = is_holding(n_contacts, distance, self.cfg.success)
+        x = state[0:3] - state[13:16]
+        distance = math.sqrt(x.dot(x))  # object_palm_distance(obj, palm): np.linalg.norm(x) is sqrt(x . x)
+        holding = is_holding(n_contacts, distance, succ)
         self.hold_streak = update_hold_streak(self.hold_streak, holding)
-        terms = self._reward_terms(action, dropped_now)
-        reward = float(total_reward(terms, self.coeffs))
+        tips = [st[16:19], st[19:22], st[22:25], st[25:28], st[28:31]]
+        tip_lin, tip_ang = S.site_vel_from_com(self._v_cvel.take(self._tip_bodies, axis=0).tolist(),
+                                               self._v_com.take(self._tip_roots, axis=0).tolist(), tips)
+        reward, weighted = self._fused_reward.from_lists(
+            st[13:16], st[0:3], st[3:7], self.target_quat.tolist(), tips, tip_lin, tip_ang, a[N_BASE:],
+            self._v_force, self._v_vel, dropped_now)
         terminated = self.dropped
-        truncated = self.step_count >= self.cfg.episode_steps and not terminated
-        info = self._info(n_contacts=n_contacts, holding=holding)
-        info["reward_terms"] = {k: float(v) for k, v in weighted_terms(terms, self.coeffs).items()}
-        return self._observation(), reward, terminated, truncated, info
+        steps = self.step_count
+        done = steps >= self.cfg.episode_steps
+        info = {
+            "is_success": is_success(self.hold_streak, self.dropped, steps, self.cfg.episode_steps, succ)
+            if done else False,
+            "dropped": self.dropped,
+            "object_palm_distance": distance,
+            "n_hand_contacts": n_contacts,
+            "in_contact": n_contacts > 0,
+            "holding": holding,
+            "hold_streak": self.hold_streak,
+            "step": steps,
+            "reward_terms": weighted,
+        }
+        return self._observation(state), reward, terminated, done and not terminated, info
 
     def _reward_terms(self, action: np.ndarray, dropped_now: bool) -> dict:
+        """The unweighted Eq. 3 terms of the current state by the pure functions (the reference that
+        ``step``'s fused computation reproduces)."""
         m, d, idx = self.model, self.data, self.idx
         tip_lin, tip_ang = S.fingertip_vel(m, d, idx)
         return reward_terms(
@@ -176,29 +263,49 @@ class TelecatchEnv(gym.Env):
             fingertip_ang_vel=tip_ang, action=action[N_BASE:], torque=S.hand_actuator_force(d),
             joint_vel=S.hand_actuator_vel(d), dropped_this_step=dropped_now)
 
-    def _observation(self) -> dict:
-        d, idx = self.data, self.idx
+    def _read_state(self) -> np.ndarray:
+        """``environment_state()`` (float64, 31): object pos, quat, linear and angular velocity (world),
+        palm and fingertip positions."""
+        if self._views_of is not self.data:
+            self._cache_views()
+        ang = self._v_obj_rot @ self._v_obj_w  # as sim_state.object_ang_vel
+        sites = self._v_site_xpos.take(self._state_sites, axis=0).reshape(-1)
+        return np.concatenate((self._v_obj_q, self._v_obj_v, ang, sites))
+
+    def _observation(self, state: np.ndarray | None = None) -> dict:
+        if state is None:
+            state = self._read_state()
         obs = {
-            "agent_pos": np.concatenate([S.base_qpos(d, idx), S.hand_qpos(d, idx)]).astype(np.float32),
-            "environment_state": self.environment_state().astype(np.float32),
+            "agent_pos": self._v_qpos.take(self._agent_qpos).astype(np.float32),
+            "environment_state": state.astype(np.float32),
         }
         if self.camera is not None:
-            obs["point_cloud"] = self.camera.capture(self.model, d, self.np_random)
+            if self._cloud_rng is None:  # observed before the first reset
+                self._cloud_rng, self._cloud_parent = _spawn(self.np_random), self.np_random
+            obs["point_cloud"] = self.camera.capture(self.model, self.data, self._cloud_rng)
         return obs
 
-    def environment_state(self) -> np.ndarray:
+    def _observation_reference(self) -> dict:
+        """Agent and environment state by the straightforward readers (for tests; no point cloud)."""
         d, idx = self.data, self.idx
-        return np.concatenate([S.object_pos(d, idx), S.object_quat(d, idx), S.object_lin_vel(d, idx),
-                               S.object_ang_vel(d, idx), S.palm_pos(d, idx), S.fingertip_pos(d, idx).ravel()])
+        env_state = np.concatenate([S.object_pos(d, idx), S.object_quat(d, idx), S.object_lin_vel(d, idx),
+                                    S.object_ang_vel(d, idx), S.palm_pos(d, idx), S.fingertip_pos(d, idx).ravel()])
+        return {"agent_pos": np.concatenate([S.base_qpos(d, idx), S.hand_qpos(d, idx)]).astype(np.float32),
+                "environment_state": env_state.astype(np.float32)}
 
-    def _info(self, n_contacts: int, holding: bool) -> dict:
-        d, idx = self.data, self.idx
+    def environment_state(self) -> np.ndarray:
+        return self._read_state()
+
+    def _info(self, n_contacts: int, holding: bool, distance: float | None = None) -> dict:
         done = self.step_count >= self.cfg.episode_steps
+        if distance is None:
+            d, idx = self.data, self.idx
+            distance = object_palm_distance(S.object_pos(d, idx), S.palm_pos(d, idx))
         return {
             "is_success": is_success(self.hold_streak, self.dropped, self.step_count, self.cfg.episode_steps,
                                      self.cfg.success) if done else False,
             "dropped": self.dropped,
-            "object_palm_distance": object_palm_distance(S.object_pos(d, idx), S.palm_pos(d, idx)),
+            "object_palm_distance": distance,
             "n_hand_contacts": n_contacts,
             "in_contact": n_contacts > 0,
             "holding": holding,
@@ -219,6 +326,15 @@ class TelecatchEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _spawn(rng: np.random.Generator) -> np.random.Generator:
+    """An independent stream derived from ``rng``'s seed without drawing from it, so the point cloud
+    never shifts the episodes (launches, randomisation) of a seed."""
+    try:
+        return rng.spawn(1)[0]
+    except (TypeError, ValueError, AttributeError):  # a bit generator without a SeedSequence
+        return rng
 
 
 def make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:

@@ -108,9 +108,10 @@ def apply_episode_params(model: mujoco.MjModel, nominal: NominalParams, idx: Sce
     model.geom_rbound[:] = nominal.geom_rbound
     model.geom_aabb[:] = nominal.geom_aabb
     model.body_ipos[:] = nominal.body_ipos
-    model.bvh_aabb[:] = nominal.bvh_aabb
     s = p.object_scale
     b = idx.object_body
+    bvh = slice(model.body_bvhadr[b], model.body_bvhadr[b] + model.body_bvhnum[b])
+    model.bvh_aabb[bvh] = nominal.bvh_aabb[bvh]  # only the object's boxes are ever rescaled
     og = idx.object_geoms
     primitive = og[model.geom_type[og] != mujoco.mjtGeom.mjGEOM_MESH]
     if len(primitive) == len(og):  # meshes cannot be rescaled in place: keep their nominal size
@@ -119,7 +120,6 @@ def apply_episode_params(model: mujoco.MjModel, nominal: NominalParams, idx: Sce
         model.geom_rbound[og] *= s
         model.geom_aabb[og] *= s
         model.body_ipos[b] *= s
-        bvh = slice(model.body_bvhadr[b], model.body_bvhadr[b] + model.body_bvhnum[b])
         model.bvh_aabb[bvh] *= s  # the collision pre-filter's boxes must grow with the object
     else:
         s = 1.0

@@ -6,7 +6,9 @@ Each term is a pure function of arrays. Batched inputs work too: the last axis i
 """
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -26,6 +28,10 @@ class RewardCoefficients:
     drop: float = 1.0           # lambda_drop,      one-time drop penalty
 
     def as_dict(self) -> dict[str, float]:
+        return dict(self._as_dict)  # a fresh copy: callers may edit it
+
+    @cached_property
+    def _as_dict(self) -> dict[str, float]:  # dataclasses.asdict is slow; the dataclass is frozen
         return asdict(self)
 
 
@@ -108,3 +114,70 @@ def weighted_terms(terms: dict, coeffs: RewardCoefficients = RewardCoefficients(
 def total_reward(terms: dict, coeffs: RewardCoefficients = RewardCoefficients()):
     """Eq. 3: R = sum of the weighted terms."""
     return sum(weighted_terms(terms, coeffs).values())
+
+
+class FusedReward:
+    """Eq. 3 for the env's step: the same numbers as ``total_reward`` / ``weighted_terms`` of
+    ``reward_terms`` (bit for bit; tests/test_env_fast_paths.py), with far fewer numpy calls.
+
+    The 3- and 4-vectors are handled as Python floats, in the order numpy evaluates them (a norm is
+    ``sqrt(add.reduce(x * x))`` and numpy adds rows of fewer than 8 elements left to right; a mean
+    is that sum divided by the count); the action-sized sums stay in numpy, on rows of one array.
+    """
+
+    def __init__(self, coeffs: RewardCoefficients = RewardCoefficients(), n_actions: int | None = None):
+        c = coeffs.as_dict()
+        self.names = tuple(REWARD_SIGNS)
+        self.weights = tuple(REWARD_SIGNS[k] * c[k] for k in self.names)  # as weighted_terms multiplies
+        self._act = None if n_actions is None else np.empty((3, n_actions))  # a^2, tau^2, |tau qdot|
+
+    def __call__(self, *, palm_pos, object_pos, object_quat, target_quat, fingertip_pos, fingertip_lin_vel,
+                 fingertip_ang_vel, action, torque, joint_vel, dropped_this_step) -> tuple[float, dict[str, float]]:
+        """(total reward, weighted terms as floats) for one step; arguments as ``reward_terms`` (numpy
+        arrays or nested lists of floats; action, torque and joint_vel as 1-D numpy arrays)."""
+        vecs = (v.tolist() if isinstance(v, np.ndarray) else v
+                for v in (palm_pos, object_pos, object_quat, target_quat, fingertip_pos, fingertip_lin_vel,
+                          fingertip_ang_vel))
+        return self.from_lists(*vecs, np.asarray(action, dtype=float), np.asarray(torque, dtype=float),
+                               np.asarray(joint_vel, dtype=float), dropped_this_step)
+
+    def from_lists(self, palm, obj, quat, target, tips, lin, ang, action, torque, joint_vel,
+                   dropped_this_step) -> tuple[float, dict[str, float]]:
+        """``__call__`` with positional arguments: the small vectors as lists of floats (tips, lin,
+        ang: one [x, y, z] per fingertip), action, torque and joint_vel as float64 numpy arrays."""
+        o0, o1, o2 = obj
+        p0, p1, p2 = palm
+        x, y, z = p0 - o0, p1 - o1, p2 - o2
+        dist = -math.sqrt(x * x + y * y + z * z)
+        q0, q1, q2, q3 = quat
+        t0, t1, t2, t3 = target
+        a0, a1, a2, a3 = q0 - t0, q1 - t1, q2 - t2, q3 - t3
+        b0, b1, b2, b3 = q0 + t0, q1 + t1, q2 + t2, q3 + t3
+        qn0 = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2 + a3 * a3)
+        qn1 = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2 + b3 * b3)
+        rot = -(qn0 if (qn0 < qn1 or qn0 != qn0) else qn1)  # np.minimum, NaN included
+        # sums of norms (>= 0): starting from 0.0 instead of the first element changes nothing
+        s_tip = s_lin = s_ang = 0.0
+        for (x, y, z), (u, v, w), (e, f, g) in zip(tips, lin, ang):
+            x, y, z = x - o0, y - o1, z - o2
+            s_tip += math.sqrt(x * x + y * y + z * z)
+            s_lin += math.sqrt(u * u + v * v + w * w)
+            s_ang += math.sqrt(e * e + f * f + g * g)
+        m = len(tips)
+        act = self._act
+        if act is None or act.shape[1] != len(action):
+            act = self._act = np.empty((3, len(action)))
+        np.multiply(action, action, out=act[0])
+        np.multiply(torque, torque, out=act[1])
+        np.multiply(torque, joint_vel, out=act[2])
+        np.abs(act[2], out=act[2])
+        sq_act, sq_torque, power = np.add.reduce(act, axis=-1).tolist()
+        terms = (dist, rot, -(s_tip / m), s_lin / m, s_ang / m, sq_act, sq_torque, power,
+                 DROP_PENALTY if dropped_this_step else 0.0)
+        weighted = {}
+        total = 0
+        for name, wt, t in zip(self.names, self.weights, terms):
+            x = wt * t
+            weighted[name] = x
+            total += x
+        return float(total), weighted

@@ -1,24 +1,44 @@
 """Latency of one action chunk (10 DDIM steps, batch 1, one CPU thread) and training samples/s for
 DP (LeRobot diffusion), DP3 and DP-U3R with the same UNet, schedule and horizon, measured in one run.
 
-    .venv/bin/python bench/bench_policies.py [--down-dims 64 128 256] [--out outputs/bench/policies.json]
+    .venv/bin/python bench/bench_policies.py                 # the shipped configs/policies/*.json
+    .venv/bin/python bench/bench_policies.py --down-dims 64 128 --point-mlp-dims 64 256 --train-steps 0
+    .venv/bin/python bench/bench_policies.py --components     # one UNet call / the encoder alone
 
-Policies are randomly initialised (latency does not depend on the weights). The rounds interleave the
-policies so a shared, busy CPU biases none of them. "stock" = LeRobot's sampling loop, "fast" = the
-GEMM-conv UNet with cached FiLM conditioning (lerobot_telecatch.policies.fast_unet) for all three.
+Policies are randomly initialised (latency does not depend on the weights). Every measurement alternates
+the policies / variants call by call, so a shared, busy CPU biases none of them, and records both wall
+time and this thread's CPU time (``time.thread_time``: what the call itself used, without the time the
+OS gave to other processes). Variants:
+- "stock": LeRobot's sampling loop (``DiffusionModel.conditional_sample``: its UNet, ``scheduler.step``);
+- "fast": the packed UNet + DDIM path of ``lerobot_telecatch.policies.fast_unet`` for all three;
+- "online": ``select_action`` on a stream of new frames, the tick that computes a chunk (fast path; the
+  point-cloud policies encode only the newest frame there, the other one was encoded a tick earlier).
+Offline chunks get a new observation every call (no frame feature can be reused).
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import platform
 import statistics
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import torch
 
-from lerobot_telecatch.policies.latency import chunk_inputs, chunk_latency, make_policies, use_fast_sampling
+from lerobot_telecatch.policies.latency import (
+    distinct_inputs,
+    interleaved_latency,
+    make_policies,
+    online_latency,
+    param_count,
+    shipped_policy_fields,
+    use_fast_sampling,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def training_samples_per_s(policy, batch_size: int, steps: int) -> float:
@@ -44,64 +64,165 @@ def training_samples_per_s(policy, batch_size: int, steps: int) -> float:
     return batch_size / statistics.median(times)
 
 
+def components(policies: dict, n_iter: int) -> dict[str, dict[str, float]]:
+    """CPU / wall ms of one UNet call (LeRobot's module, the earlier unfold-GEMM path, the packed path) and
+    of the point encoder alone on 2 x 1300 points (module path + max-pool, inference path), interleaved."""
+    from lerobot_telecatch.policies.fast_unet import CachedConditioningUnet, PackedUnet1d, make_fast_unet
+    from lerobot_telecatch.policies.pointcloud_encoder import max_pool_points
+
+    model = policies["DP-U3R"].diffusion
+    g_dim = model.unet.down_modules[0][0].cond_encoder[-1].in_features - model.config.diffusion_step_embed_dim
+    g, x, t = torch.randn(1, g_dim), torch.randn(1, model.config.horizon, 26), torch.tensor([50])
+    gemm = CachedConditioningUnet(make_fast_unet(model.unet))
+    packed = PackedUnet1d(model.unet)
+    pts = torch.rand(2, model.config.num_points, 3) * 2 - 1
+    fns = {"unet_call/lerobot": lambda: model.unet(x, t, global_cond=g),
+           "unet_call/unfold_gemm (previous fast path)": lambda: gemm(x, t),
+           "unet_call/packed": lambda: packed(x, film)}
+    for name in ("DP3", "DP-U3R"):
+        enc = policies[name].diffusion.pc_encoder
+        fns[f"encoder/{name}/module"] = lambda enc=enc: max_pool_points(enc.point_mlp.net(pts))
+        fns[f"encoder/{name}/inference"] = lambda enc=enc: enc(pts)
+    with torch.inference_mode():
+        gemm.set_global_cond(g)
+        packed.refresh()
+        film = packed.film(g, t)[0]
+        for f in fns.values():
+            f()
+        wall = {k: [] for k in fns}
+        cpu = {k: [] for k in fns}
+        for _ in range(n_iter):
+            for k, f in fns.items():
+                start, start_cpu = time.perf_counter(), time.thread_time()
+                f()
+                cpu[k].append((time.thread_time() - start_cpu) * 1e3)
+                wall[k].append((time.perf_counter() - start) * 1e3)
+    return {k: {"cpu_median_ms": statistics.median(cpu[k]), "cpu_min_ms": min(cpu[k]),
+                "wall_median_ms": statistics.median(wall[k])} for k in fns}
+
+
+def cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--down-dims", type=int, nargs="+", default=[64, 128, 256])
+    ap.add_argument("--config-dir", type=Path, default=ROOT / "configs" / "policies")
+    ap.add_argument("--down-dims", type=int, nargs="+", default=None, help="override the shipped UNet")
+    ap.add_argument("--kernel-size", type=int, default=None)
+    ap.add_argument("--point-mlp-dims", type=int, nargs="+", default=None, help="override both encoders")
     ap.add_argument("--rounds", type=int, default=3)
-    ap.add_argument("--iters", type=int, default=15)
-    ap.add_argument("--train-batch", type=int, default=64)
-    ap.add_argument("--train-steps", type=int, default=3)
-    ap.add_argument("--out", type=Path, default=Path("outputs/bench/policies.json"))
+    ap.add_argument("--iters", type=int, default=10, help="chunks per policy and variant per round")
+    ap.add_argument("--online-chunks", type=int, default=6)
+    ap.add_argument("--train-batch", type=int, default=16)
+    ap.add_argument("--train-steps", type=int, default=2, help="0: skip the training throughput")
+    ap.add_argument("--components", action="store_true", help="only one UNet call / the encoder alone")
+    ap.add_argument("--out", type=Path, default=ROOT / "outputs" / "bench" / "policies.json")
     args = ap.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(0)
+    load_before = os.getloadavg()
 
-    stock = make_policies(down_dims=tuple(args.down_dims), fast_inference=False)
-    fast = make_policies(down_dims=tuple(args.down_dims))
+    overrides = {}
+    if args.kernel_size is not None:
+        overrides["kernel_size"] = args.kernel_size
+    shipped = shipped_policy_fields(args.config_dir)
+    build = dict(per_policy=shipped, down_dims=args.down_dims, point_mlp_dims=args.point_mlp_dims, **overrides)
+    stock = make_policies(**build, fast_inference=False, cache_frame_features=False)
+    fast = make_policies(**build)
+    if args.components:
+        comp = components(fast, n_iter=20 * args.iters)
+        print(f"UNet {fast['DP-U3R'].config.down_dims} k{fast['DP-U3R'].config.kernel_size}, encoders "
+              f"{fast['DP-U3R'].config.point_mlp_dims}; load avg {load_before[0]:.2f} -> {os.getloadavg()[0]:.2f}")
+        for k, v in comp.items():
+            print(f"{k:48s} cpu median {v['cpu_median_ms']:6.3f} min {v['cpu_min_ms']:6.3f}  wall median "
+                  f"{v['wall_median_ms']:6.3f} ms")
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.with_name(args.out.stem + "_components.json").write_text(json.dumps(
+            {"load_avg_1min": [load_before[0], os.getloadavg()[0]], "components": comp}, indent=2))
+        return
     for name, pol in fast.items():
-        fast[name].load_state_dict(stock[name].state_dict())
+        pol.load_state_dict(stock[name].state_dict())
         if name == "DP":
             use_fast_sampling(pol)
-    inputs = {name: chunk_inputs(pol) for name, pol in stock.items()}
-    samples: dict[str, list[float]] = {}
+    inputs = {name: distinct_inputs(pol) for name, pol in stock.items()}
+
+    offline: dict[str, list[dict]] = {}
+    online: dict[str, list[dict]] = {}
     for _ in range(args.rounds):
-        for name in stock:
-            for variant, pols in (("stock", stock), ("fast", fast)):
-                lat = chunk_latency(pols[name], inputs[name], n_warmup=3, n_iter=args.iters)
-                samples.setdefault(f"{name}/{variant}", []).append(lat.median_ms)
+        cases = {f"{n}/{v}": (pols[n], inputs[n]) for n in stock for v, pols in (("stock", stock), ("fast", fast))}
+        for key, lat in interleaved_latency(cases, n_warmup=2, n_iter=args.iters).items():
+            offline.setdefault(key, []).append(asdict(lat))
+        on = online_latency(fast, n_chunks=args.online_chunks)
+        for name, kinds in on.items():
+            online.setdefault(f"{name}/online", []).append(asdict(kinds["chunk_tick"]))
+            online.setdefault(f"{name}/online_other_ticks", []).append(asdict(kinds["other_ticks"]))
+
     # same actions on both paths (same weights, same prior noise)
     max_diff = {}
     for name in stock:
         noise = torch.randn(1, stock[name].config.horizon, stock[name].config.action_feature.shape[0],
                             generator=torch.Generator().manual_seed(1))
+        stock[name].reset()
+        fast[name].reset()
         with torch.inference_mode():
-            a = stock[name].diffusion.generate_actions(inputs[name], noise=noise)
-            b = fast[name].diffusion.generate_actions(inputs[name], noise=noise)
+            a = stock[name].predict_action_chunk(inputs[name][0], noise=noise)
+            b = fast[name].predict_action_chunk(inputs[name][0], noise=noise)
         max_diff[name] = float((a - b).abs().max())
-    train = {name: training_samples_per_s(pol, args.train_batch, args.train_steps) for name, pol in stock.items()}
+    train = ({name: training_samples_per_s(pol, args.train_batch, args.train_steps) for name, pol in stock.items()}
+             if args.train_steps > 0 else {})
+
+    def med(rows, field):
+        return statistics.median(r[field] for r in rows)
+
+    summary = {k: {"wall_median_ms": med(v, "median_ms"), "wall_p90_ms": med(v, "p90_ms"),
+                   "wall_min_ms": min(r["min_ms"] for r in v), "cpu_median_ms": med(v, "cpu_median_ms"),
+                   "cpu_min_ms": min(r["cpu_min_ms"] for r in v)}
+               for k, v in {**offline, **online}.items()}
+    ratios = {}
+    for variant in ("stock", "fast", "online"):
+        for clock in ("wall_median_ms", "cpu_median_ms"):
+            ratios[f"{variant}/{clock}"] = summary[f"DP-U3R/{variant}"][clock] / summary[f"DP/{variant}"][clock]
+    cfg = fast["DP-U3R"].config
     result = {
-        "down_dims": args.down_dims, "threads": 1, "batch": 1,
-        "num_inference_steps": stock["DP-U3R"].config.num_inference_steps,
-        "horizon": stock["DP-U3R"].config.horizon, "n_obs_steps": stock["DP-U3R"].config.n_obs_steps,
-        "load_avg_1min": os.getloadavg()[0],
-        "chunk_ms_median": {k: statistics.median(v) for k, v in samples.items()},
-        "chunk_ms_rounds": samples,
+        "machine": {"cpu": cpu_name(), "cores": os.cpu_count(), "torch": torch.__version__, "threads": 1},
+        "load_avg_1min": {"before": load_before[0], "after": os.getloadavg()[0]},
+        "unet": {"down_dims": list(cfg.down_dims), "kernel_size": cfg.kernel_size, "n_groups": cfg.n_groups,
+                 "diffusion_step_embed_dim": cfg.diffusion_step_embed_dim},
+        "point_mlp_dims": {"DP3": list(fast["DP3"].config.point_mlp_dims), "DP-U3R": list(cfg.point_mlp_dims)},
+        "batch": 1, "num_inference_steps": cfg.num_inference_steps, "horizon": cfg.horizon,
+        "n_obs_steps": cfg.n_obs_steps, "n_action_steps": cfg.n_action_steps,
+        "rounds": args.rounds, "iters_per_round": args.iters,
+        "latency_ms": summary, "latency_rounds": {**offline, **online},
+        "ratio_dpu3r_over_dp": ratios,
         "fast_vs_stock_max_abs_action_diff": max_diff,
-        "params_M": {n: sum(p.numel() for p in pol.parameters()) / 1e6 for n, pol in stock.items()},
+        "params_M": {n: {"total": param_count(p) / 1e6, "unet": param_count(p.diffusion.unet) / 1e6,
+                         "encoder": (param_count(p.diffusion.pc_encoder) / 1e6
+                                     if hasattr(p.diffusion, "pc_encoder") else 0.0)}
+                     for n, p in stock.items()},
         "train_samples_per_s": train, "train_batch": args.train_batch,
     }
-    med = result["chunk_ms_median"]
-    result["ratio_dpu3r_over_dp"] = {v: med[f"DP-U3R/{v}"] / med[f"DP/{v}"] for v in ("stock", "fast")}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2))
-    print(f"down_dims={args.down_dims}  load avg {result['load_avg_1min']:.2f}")
-    print("| policy | params (M) | chunk ms, stock | chunk ms, fast | fast vs stock max |a| diff | train samples/s |")
-    print("|---|---|---|---|---|---|")
+    print(f"UNet {result['unet']}  encoders {result['point_mlp_dims']}")
+    print(f"load avg (1 min) {load_before[0]:.2f} -> {result['load_avg_1min']['after']:.2f}; {result['machine']}")
+    print("| policy | params M (UNet) | stock wall / cpu | fast wall / cpu | online chunk tick wall / cpu "
+          "| fast p90 wall | max abs action diff | train samples/s |")
+    print("|---|---|---|---|---|---|---|---|")
     for n in stock:
-        print(f"| {n} | {result['params_M'][n]:.2f} | {med[n + '/stock']:.1f} | {med[n + '/fast']:.1f} | "
-              f"{max_diff[n]:.1e} | {train[n]:.1f} |")
-    print(f"DP-U3R / DP: stock {result['ratio_dpu3r_over_dp']['stock']:.2f}, "
-          f"fast {result['ratio_dpu3r_over_dp']['fast']:.2f}")
+        s, f, o = (summary[f"{n}/{v}"] for v in ("stock", "fast", "online"))
+        pm = result["params_M"][n]
+        print(f"| {n} | {pm['total']:.2f} ({pm['unet']:.2f}) | {s['wall_median_ms']:.1f} / {s['cpu_median_ms']:.1f} | "
+              f"{f['wall_median_ms']:.1f} / {f['cpu_median_ms']:.1f} | {o['wall_median_ms']:.1f} / "
+              f"{o['cpu_median_ms']:.1f} | {f['wall_p90_ms']:.1f} | {max_diff[n]:.1e} | "
+              f"{train.get(n, float('nan')):.1f} |")
+    print("DP-U3R / DP: " + ", ".join(f"{k} {v:.2f}" for k, v in ratios.items()))
 
 
 if __name__ == "__main__":

@@ -11,6 +11,13 @@ What changes against ``lerobot.policies.diffusion`` (0.6.1), and why:
 - ``reset`` adds a point-cloud observation queue; ``forward`` returns the loss parts as a dict so
   ``lerobot-train`` logs them.
 Everything else (UNet, noise scheduler, DDIM sampling loop, action queues) is LeRobot's.
+
+Inference (eval mode, no autograd; see ``fast_unet.py`` / ``pointcloud_encoder.py``): the sampling loop
+runs on the packed UNet, the encoder computes only f^g, and with ``cache_frame_features`` the f^g of
+recent frames is kept (keyed by the frame's content and the encoder's weights), so a frame that is still
+in the n_obs_steps window is encoded once. ``select_action`` encodes the current frame one control tick
+before a new chunk is due, so the chunk tick encodes only its newest frame. Same actions (the same
+computation per frame).
 """
 from __future__ import annotations
 
@@ -73,7 +80,7 @@ class PointCloudDiffusionConfig(DiffusionConfig):
     horizon: int = 16
     n_action_steps: int = 8
     drop_n_last_frames: int = 7  # horizon - n_action_steps - n_obs_steps + 1
-    down_dims: tuple[int, ...] = (64, 128, 256)
+    down_dims: tuple[int, ...] = (48, 96)  # sized for batch-1 CPU latency: BENCHMARKS_policies.md
     noise_scheduler_type: str = "DDIM"
     num_train_timesteps: int = 100
     num_inference_steps: int | None = 10
@@ -81,9 +88,10 @@ class PointCloudDiffusionConfig(DiffusionConfig):
 
     point_cloud_key: str = OBS_POINT_CLOUD
     num_points: int = 1300
-    point_mlp_dims: tuple[int, ...] = (64, 128, 256)
+    point_mlp_dims: tuple[int, ...] = (32, 256)
     use_env_state: bool = True  # condition also on observation.environment_state when the dataset has it
-    fast_inference: bool = True  # no-grad sampling on the GEMM-conv UNet with cached FiLM conditioning
+    fast_inference: bool = True  # no-grad sampling on the packed UNet (fast_unet.py); same actions
+    cache_frame_features: bool = True  # inference: reuse f^g of frames still in the observation window
 
     def __post_init__(self):
         super().__post_init__()
@@ -112,6 +120,61 @@ class PointCloudDiffusionConfig(DiffusionConfig):
     @property
     def conditions_on_env_state(self) -> bool:
         return self.use_env_state and self.env_state_feature is not None
+
+
+# ---------------------------------------------------------------------------------------------------
+# Inference: encoder features of recent frames
+# ---------------------------------------------------------------------------------------------------
+class _FrameFeatureCache:
+    """f^g of the last ``size`` distinct (B, N, 3) frames, keyed by content (``torch.equal``, ~3 us for a
+    1300-point frame) and invalidated when an encoder parameter changes (version counter, identity)."""
+
+    def __init__(self, encoder: nn.Module, size: int):
+        self.encoder, self.size = encoder, max(int(size), 1)
+        self.entries: list[tuple[Tensor, Tensor]] = []  # (frame clone, feature), newest last
+        self._params = None
+        self._state = None
+
+    def _current_state(self):
+        return [(p._version, p.data_ptr()) for _, _, p in self._params]
+
+    def _check_weights(self) -> None:
+        params = self._params
+        if params is None or any(d.get(n) is not p for d, n, p in params) or self._current_state() != self._state:
+            self._params = [(m._parameters, n, p) for m in self.encoder.modules()
+                            for n, p in m._parameters.items() if p is not None]
+            self._state = self._current_state()
+            self.entries = []
+
+    def _lookup(self, frame: Tensor) -> Tensor | None:
+        for cached, feature in reversed(self.entries):
+            if cached.shape == frame.shape and cached.dtype == frame.dtype and torch.equal(cached, frame):
+                return feature
+        return None
+
+    def features(self, cloud: Tensor, encode) -> Tensor:
+        """(B, T, N, 3) -> (B, T, d); ``encode`` maps (B, T', N, 3) -> (B, T', d) for the frames not cached."""
+        self._check_weights()
+        n_steps = cloud.shape[1]
+        feats: list[Tensor | None] = [None] * n_steps
+        misses: list[int] = []
+        for t in range(n_steps):
+            frame = cloud[:, t]
+            feats[t] = self._lookup(frame)
+            if feats[t] is None:
+                dup = next((u for u in misses if torch.equal(cloud[:, u], frame)), None)
+                if dup is None:
+                    misses.append(t)
+                else:
+                    feats[t] = dup  # filled below
+        if misses:
+            new = encode(cloud[:, misses])                       # (B, len(misses), d)
+            for i, t in enumerate(misses):
+                feats[t] = new[:, i]
+                self.entries.append((cloud[:, t].clone(), new[:, i]))
+            self.entries = self.entries[-self.size:]
+        feats = [feats[f] if isinstance(f, int) else f for f in feats]
+        return torch.stack(feats, dim=1)
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -158,6 +221,35 @@ class PointCloudDiffusionModel(DiffusionModel):
         return super().conditional_sample(batch_size, global_cond=global_cond, generator=generator, noise=noise)
 
     # ---- observation encoding
+    def _use_frame_cache(self) -> bool:
+        return bool(getattr(self.config, "cache_frame_features", False)) and not self.training and (
+            not torch.is_grad_enabled())
+
+    def _frame_cache(self) -> _FrameFeatureCache:
+        cache = self.__dict__.get("_telecatch_frame_cache")
+        if cache is None:
+            cache = self.__dict__["_telecatch_frame_cache"] = _FrameFeatureCache(self.pc_encoder,
+                                                                                 self.config.n_obs_steps)
+        return cache
+
+    def clear_frame_cache(self) -> None:
+        self.__dict__.pop("_telecatch_frame_cache", None)
+
+    def point_features(self, cloud: Tensor) -> Tensor:
+        """f^g of each frame, (B, T, N, 3) normalised clouds -> (B, T, d); at inference with
+        ``cache_frame_features`` a frame already encoded (same content, same encoder weights) is reused."""
+        if not self._use_frame_cache():
+            return self.encode_point_cloud(cloud).global_feature
+        check_point_cloud(cloud, self.config.point_cloud_key, self.config.num_points)
+        if cloud.dim() == 3:
+            cloud = cloud.unsqueeze(1)
+        return self._frame_cache().features(cloud, lambda c: self.encode_point_cloud(c).global_feature)
+
+    def prefetch_point_features(self, frame: Tensor) -> None:
+        """Encode one (B, N, 3) frame now (inference) so a later chunk that still sees it reuses it."""
+        if self._use_frame_cache():
+            self.point_features(frame.unsqueeze(1))
+
     def encode_point_cloud(self, cloud: Tensor, with_recon: bool = False) -> EncoderOutput:
         """(B, T, N, 3) normalised clouds -> EncoderOutput with global_feature (B, T, d)
         (and recon (B, T, N, 3) if requested)."""
@@ -179,8 +271,7 @@ class PointCloudDiffusionModel(DiffusionModel):
 
     def _prepare_global_conditioning(self, batch: dict[str, Tensor]) -> Tensor:
         """Used by LeRobot's ``generate_actions`` (inference)."""
-        enc = self.encode_point_cloud(batch[self.config.point_cloud_key])
-        return self.global_conditioning(batch, enc.global_feature)
+        return self.global_conditioning(batch, self.point_features(batch[self.config.point_cloud_key]))
 
     # ---- training
     def noise_prediction_loss(self, batch: dict[str, Tensor], global_cond: Tensor,
@@ -246,6 +337,18 @@ class PointCloudDiffusionPolicy(DiffusionPolicy):
     def reset(self):
         super().reset()
         self._queues[self.config.point_cloud_key] = deque(maxlen=self.config.n_obs_steps)
+        if getattr(self, "diffusion", None) is not None:
+            self.diffusion.clear_frame_cache()
+
+    @torch.no_grad()
+    def select_action(self, batch: dict[str, Tensor], noise: Tensor | None = None) -> Tensor:
+        """LeRobot's ``select_action``; when the next call will start a new chunk, the current frame's f^g
+        is computed now (``cache_frame_features``), so that chunk encodes only its newest frame."""
+        action = super().select_action(batch, noise=noise)
+        queue = self._queues[self.config.point_cloud_key]
+        if len(self._queues[ACTION]) == 0 and queue and self.config.n_obs_steps > 1:
+            self.diffusion.prefetch_point_features(queue[-1])
+        return action
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float]]:
         """Loss for training; the dict (loss_noise, loss_recon) is logged by lerobot-train."""

@@ -8,10 +8,19 @@ Shapes: B = batch (times observation steps), N = points, C = channels, d = featu
   reconstruction head predicting the clean cloud from z and f_i. Only f^g conditions the policy.
 - ``DP3Encoder`` (DP3 baseline): per-point MLP with LayerNorm, max-pool, projection + LayerNorm; no
   noise, no reconstruction.
+
+Inference (no autograd): both encoders compute only the pooled global feature, through
+``PointMLP.max_pooled``: each Linear + LayerNorm as one GEMM on [r x, r] with weights folded from the
+LayerNorm (its statistics from a small (d+1)-wide GEMM, see ``_folded_layers``), intermediates in reused
+per-thread buffers (at batch 1 the (2 x 1300, 256) output is 2.7 MB, and glibc serves every such fresh
+allocation by mmap with page faults: ~3 ms on top of a ~1.3 ms encoder, measured here), and the last
+ReLU applied after the max-pool. The same feature as ``forward`` + pooling to float32 round-off
+(tests/test_policies_fast.py); about 2x faster than the LayerNorm path with cold caches.
 """
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import torch
@@ -21,15 +30,103 @@ from torch import Tensor, nn
 class PointMLP(nn.Module):
     """Shared per-point MLP: (B, N, 3) -> (B, N, dims[-1]); each layer Linear -> LayerNorm -> ReLU."""
 
+    # inputs up to this many elements per intermediate use the reused buffers of ``max_pooled``
+    buffer_max_elements = 1 << 22
+
     def __init__(self, in_dim: int, dims: tuple[int, ...]):
         super().__init__()
         layers: list[nn.Module] = []
         for d_in, d_out in zip((in_dim, *dims[:-1]), dims, strict=True):
             layers += [nn.Linear(d_in, d_out), nn.LayerNorm(d_out), nn.ReLU()]
         self.net = nn.Sequential(*layers)
+        self._local = threading.local()
 
     def forward(self, points: Tensor) -> Tensor:
         return self.net(points)
+
+    def __getstate__(self):  # deepcopy / pickle: the per-thread buffers and folded weights are not state
+        state = self.__dict__.copy()
+        state.pop("_local", None)
+        state.pop("_folded", None)
+        return state
+
+    def __setstate__(self, state):
+        super().__setstate__(state)
+        self._local = threading.local()
+
+    # ---- inference path
+    def _folded_layers(self) -> list[tuple[Tensor, Tensor, Tensor, float]]:
+        """Per layer (Linear W, b -> LayerNorm gamma, beta), from float64 algebra on the weights:
+        ``rt`` ((d+1, k), |[x, 1] @ rt|^2 = the LayerNorm variance of W x + b) and ``w_ext``
+        ((d+1, C), [r x, r] @ w_ext + beta = LayerNorm(W x + b) for r = 1/sqrt(var + eps)).
+        With Wc = W - mean_c(W), bc = b - mean(b): W x + b - mean = Wc x + bc, so the variance is
+        |[Wc bc] [x; 1]|^2 / C = |R [x; 1]|^2 / C for the QR factor R of [Wc bc] (a sum of squares: no
+        cancellation), and the normalised, affine output is gamma * r * (Wc x + bc) + beta. Cached;
+        recomputed when a parameter changes."""
+        entries = [(m._parameters, n, p) for m in self.net for n, p in m._parameters.items() if p is not None]
+        state = [(id(p), p._version, p.data_ptr()) for _, _, p in entries]
+        cached = self.__dict__.get("_folded")
+        if cached is not None and cached[0] == state:
+            return cached[1]
+        layers = []
+        with torch.no_grad(), torch.inference_mode(False):
+            for i in range(0, len(self.net), 3):
+                lin, ln = self.net[i], self.net[i + 1]
+                if tuple(ln.normalized_shape) != (lin.out_features,):
+                    raise ValueError("PointMLP layers normalise over their output features")
+                w = lin.weight.detach().double()
+                b = lin.bias.detach().double() if lin.bias is not None else w.new_zeros(w.shape[0])
+                c = w.shape[0]
+                wc, bc = w - w.mean(0, keepdim=True), b - b.mean()
+                r = torch.linalg.qr(torch.cat([wc, bc[:, None]], 1), mode="r").R   # (k, d+1)
+                gamma = ln.weight.detach().double() if ln.weight is not None else w.new_ones(c)
+                beta = ln.bias.detach() if ln.bias is not None else lin.weight.new_zeros(c)
+                w_ext = torch.cat([(gamma[:, None] * wc).t(), (gamma * bc)[None]], 0)   # (d+1, C)
+                dtype = lin.weight.dtype
+                layers.append(((r.t() / c ** 0.5).to(dtype).contiguous(), w_ext.to(dtype).contiguous(),
+                               beta.clone(), float(ln.eps)))
+        self.__dict__["_folded"] = (state, layers)
+        return layers
+
+    def _buffers_for(self, rows: int, like: Tensor, layers) -> list[Tensor]:
+        key = (rows, like.dtype, like.device, tuple(w.shape for _, w, _, _ in layers))
+        cache = getattr(self._local, "buffers", None)
+        if cache is None or cache[0] != key:
+            opts = dict(dtype=like.dtype, device=like.device)
+            with torch.inference_mode(False):  # normal tensors: writable both in and outside inference mode
+                ext = [torch.empty(rows, w.shape[0], **opts) for _, w, _, _ in layers]   # [x, 1] per layer
+                tmp = [torch.empty(rows, rt.shape[1], **opts) for rt, _, _, _ in layers]
+                rstd = torch.empty(rows, 1, **opts)
+                out = torch.empty(rows, layers[-1][1].shape[1], **opts)
+            cache = self._local.buffers = (key, (ext, tmp, rstd, out))
+        return cache[1]
+
+    def max_pooled(self, points: Tensor) -> Tensor:
+        """``max_pool_points(self(points))`` without autograd: (B, N, 3) -> (B, C), equal to float32
+        round-off. Per layer: the LayerNorm statistics from a small GEMM (``_folded_layers``), then one
+        GEMM gives the normalised, affine output directly (no LayerNorm pass over the (B*N, C) tensor);
+        all intermediates in reused per-thread buffers (at batch 1 the last one is 2.7 MB, and glibc
+        serves every such fresh allocation by mmap with page faults); the last ReLU after the max-pool
+        (exact: ReLU is monotone, max_i relu(x_i) = relu(max_i x_i))."""
+        if torch.is_grad_enabled() and (points.requires_grad or any(p.requires_grad for p in self.parameters())):
+            return max_pool_points(self(points))
+        rows = points.shape[:-1].numel()  # all points of all clouds
+        widest = max(self.net[i].out_features + 1 for i in range(0, len(self.net), 3))
+        if rows * widest > self.buffer_max_elements:
+            return max_pool_points(self(points))
+        layers = self._folded_layers()
+        ext, tmp, rstd, out = self._buffers_for(rows, points, layers)
+        ext[0][:, :-1].copy_(points.reshape(rows, points.shape[-1]))
+        for i, (rt, w_ext, beta, eps) in enumerate(layers):
+            x = ext[i]
+            x[:, -1].fill_(1.0)
+            torch.sum(torch.mm(x, rt, out=tmp[i]).square_(), dim=1, keepdim=True, out=rstd)
+            x.mul_(rstd.add_(eps).rsqrt_())                         # [r x, r]
+            if i + 1 < len(layers):
+                torch.addmm(beta, x, w_ext, out=ext[i + 1][:, :-1]).relu_()
+            else:
+                torch.addmm(beta, x, w_ext, out=out)
+        return out.view(*points.shape[:-1], -1).amax(dim=-2).relu_()
 
 
 def max_pool_points(features: Tensor) -> Tensor:
@@ -112,10 +209,10 @@ class U3REncoder(nn.Module):
         return points
 
     def forward(self, points: Tensor, with_recon: bool = False) -> EncoderOutput:
+        if not with_recon:  # inference / f^g only: attention and reconstruction head are training-only
+            return EncoderOutput(global_feature=self.point_mlp.max_pooled(self.perturb(points)))
         f = self.point_mlp(self.perturb(points))  # (B, N, d)
         fg = max_pool_points(f)                   # (B, d)
-        if not with_recon:
-            return EncoderOutput(global_feature=fg)
         z = self.attention(f, fg)                  # (B, d)
         return EncoderOutput(global_feature=fg, recon=self.recon_head(f, z), z=z)
 
@@ -130,4 +227,4 @@ class DP3Encoder(nn.Module):
         self.feature_dim = out_dim
 
     def forward(self, points: Tensor, with_recon: bool = False) -> EncoderOutput:
-        return EncoderOutput(global_feature=self.projection(max_pool_points(self.point_mlp(points))))
+        return EncoderOutput(global_feature=self.projection(self.point_mlp.max_pooled(points)))

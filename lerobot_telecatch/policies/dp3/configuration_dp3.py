@@ -15,5 +15,5 @@ class DP3Config(PointCloudDiffusionConfig):
     compact 64-d representation) -> LayerNorm. No noise, no reconstruction; the same UNet, schedule and
     horizon as dp_u3r."""
 
-    point_mlp_dims: tuple[int, ...] = (64, 128, 256)
+    point_mlp_dims: tuple[int, ...] = (32, 256)  # the same per-point MLP as dp_u3r
     encoder_out_dim: int = 64

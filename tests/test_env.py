@@ -357,3 +357,17 @@ def test_malformed_actions_are_rejected_and_leave_the_simulation_untouched(actio
     assert all(np.array_equal(obs[k], obs_twin[k]) for k in obs)
     env.close()
     twin.close()
+
+
+def test_randomised_object_falls_at_g():
+    """Mass randomisation must not change free-fall acceleration (derived constants are refreshed)."""
+    import mujoco
+
+    env = TelecatchEnv(hand="shadow", object="ball", point_cloud=False, render_mode=None)
+    for seed in range(5):
+        env.reset(seed=seed)
+        dof = env.idx.object_dof + 2
+        v0 = env.data.qvel[dof]
+        mujoco.mj_step(env.model, env.data)
+        accel = (env.data.qvel[dof] - v0) / env.model.opt.timestep
+        assert abs(accel + 9.81) < 1e-6, (seed, accel, env.episode_params)

@@ -14,8 +14,8 @@ from .actions import validate_action
 from .config import CatchConfig, LaunchConfig
 from .objects.base import ObjectModel
 from .point_cloud import CameraConfig, DepthCamera
-from .randomization import (NominalParams, apply_episode_params, noisy_joint_positions, sample_episode_params,
-                            sample_launch)
+from .randomization import (NominalParams, apply_episode_params, noisy_joint_positions, refresh_derived_constants,
+                            sample_episode_params, sample_launch)
 from .rewards import FusedReward, RewardCoefficients, reward_terms
 from .scene import N_BASE, build_scene
 from .success import is_dropped, is_holding, is_success, object_palm_distance, update_hold_streak
@@ -163,6 +163,7 @@ class TelecatchEnv(gym.Env):
         m, d, idx = self.model, self.data, self.idx
         self.episode_params = sample_episode_params(rng, self.cfg.randomization)
         apply_episode_params(m, self.nominal, idx, self.episode_params)
+        refresh_derived_constants(m, d)
         mujoco.mj_resetData(m, d)
         d.ctrl[:] = self._ctrl0  # mid-range fingers, base at zero
         noise = self.cfg.randomization.joint_position_noise if self.cfg.randomization.enabled else 0.0

@@ -95,3 +95,69 @@ def test_wrist_pose_to_base_targets():
     assert np.allclose(t[:3], [0.05, 0.0, 0.0])
     assert np.allclose(quat_to_rpy(rpy_to_quat([0.3, -0.2, 0.1])), [0.3, -0.2, 0.1])
     assert abs(t[4] - 0.1) < 0.02
+
+
+# ---- the inverse mapping (robot targets -> the human pose that commands them) -------------------------
+
+def _flex_pairs(hand):
+    """Human joints the hand's map only sees as a weighted sum (the DIP folded into the PIP servo)."""
+    return {"shadow": [(f, 0.6, 0.4) for f in ("index", "middle", "ring", "little")],
+            "linker16": [(f, 0.8, 0.2) for f in ("index", "middle", "ring", "little")],
+            "linker20": []}[hand]
+
+
+@pytest.mark.parametrize("hand", HANDS)
+def test_inverse_round_trip_open_fist_pinch(hand):
+    rt, names = _rt(hand)
+    cal = rt.calibration
+    wrist = WristPose(np.array([0.03, -0.02, 0.01]), rpy_to_quat([0.1, -0.2, 0.3]))
+    for name, pose in (("open", pose_open()), ("fist", pose_fist()), ("pinch", pose_pinch())):
+        t = rt.targets(cal.angles(pose), wrist)
+        angles, w = rt.inverse(t)
+        assert np.allclose(rt.targets(angles, w), t, atol=1e-6), (hand, name)      # robot side: exact
+        assert np.allclose(w.pos, wrist.pos) and abs(abs(np.dot(w.quat, wrist.quat)) - 1) < 1e-9
+        n = cal.normalise(angles)
+        folded = {JOINT_INDEX[f"{f}_{j}"] for f, *_ in _flex_pairs(hand) for j in ("pip_flex", "dip_flex")}
+        free = [i for i in range(20) if i not in folded]
+        assert np.allclose(n[free], pose[free], atol=1e-4), (hand, name)          # human side: exact ...
+        for f, wp, wd in _flex_pairs(hand):                                          # ... up to the DIP split
+            p, d = JOINT_INDEX[f"{f}_pip_flex"], JOINT_INDEX[f"{f}_dip_flex"]
+            assert wp * n[p] + wd * n[d] == pytest.approx(wp * pose[p] + wd * pose[d], abs=1e-6)
+            assert n[p] == pytest.approx(n[d], abs=1e-6)                             # the DIP follows the PIP
+    if hand == "linker20":                                                           # a 1:1 map: all exact
+        assert np.allclose(cal.normalise(rt.robot_to_human(rt.hand_targets(cal.angles(pose_pinch())))),
+                           pose_pinch(), atol=1e-4)
+
+
+@pytest.mark.parametrize("hand", HANDS)
+def test_inverse_is_exact_on_the_maps_image(hand):
+    """Any robot pose a glove can command comes back exactly (forward o inverse = identity there),
+    with any operator calibration; the action-level helper agrees."""
+    rt, names = _rt(hand)
+    rng = np.random.default_rng(1)
+    other = HumanCalibration.from_poses(rng.uniform(-0.1, 0.1, 20), rng.uniform(0.9, 1.6, 20))
+    for _ in range(20):
+        n = rng.uniform(0.0, 1.0, 20)
+        t = rt.hand_targets(rt.calibration.angles(n))
+        assert np.allclose(rt.hand_targets(rt.robot_to_human(t)), t, atol=1e-6)
+        back = Retargeter(hand, names, rt.low, rt.high, other)
+        assert np.allclose(back.hand_targets(rt.robot_to_human(t, other)), t, atol=1e-6)
+        a = rt.action(rt.calibration.angles(n), WristPose(np.array([0.05, 0.0, -0.03]), rpy_to_quat([0, 0.2, 0])))
+        ang, w = rt.action_to_human(a)
+        assert np.allclose(rt.action(ang, w), a, atol=1e-5)
+
+
+def test_inverse_of_what_a_glove_cannot_command():
+    """ShadowHand's wrist joints (A_WRJ1, A_WRJ0) and middle-finger spread are not driven by the glove:
+    the inverse reproduces every other actuator and leaves those at their constant value."""
+    rt, names = _rt("shadow")
+    t = rt.hand_targets(rt.calibration.angles(pose_pinch()))
+    wish = t.copy()
+    sfx = [n.rsplit(":", 1)[-1] for n in names[6:]]
+    for a, v in (("A_WRJ0", -0.5), ("A_WRJ1", 0.1), ("A_MFJ3", 0.2)):
+        wish[sfx.index(a)] = v
+    got = rt.hand_targets(rt.robot_to_human(wish))
+    fixed = [sfx.index(a) for a in ("A_WRJ0", "A_WRJ1", "A_MFJ3")]
+    assert np.allclose(got[fixed], 0.0)
+    rest = [i for i in range(len(sfx)) if i not in fixed]
+    assert np.allclose(got[rest], t[rest], atol=1e-6)

@@ -188,6 +188,14 @@ class WristCalibration:
         rpy = self.tracker_to_base @ quat_to_rpy(rel)
         return np.concatenate([offset, rpy])
 
+    def wrist_pose(self, base_targets: np.ndarray) -> WristPose:
+        """Inverse of ``base_targets``: the tracker pose that commands these (6,) base targets."""
+        t = np.asarray(base_targets, dtype=np.float64).reshape(N_BASE)
+        back = self.tracker_to_base.T  # a rotation: its inverse is its transpose
+        pos = self.neutral.pos + back @ t[:3] / self.motion_scale
+        quat = quat_mul(self.neutral.quat, rpy_to_quat(back @ t[3:]))
+        return WristPose(pos=pos, quat=quat / np.linalg.norm(quat))
+
 
 def _suffix_index(action_names: list[str]) -> dict[str, int]:
     """Actuator names are prefixed by the model ("robot0:A_FFJ2", "linker:index_pip"): index by suffix."""
@@ -222,6 +230,7 @@ class Retargeter:
         for r, m in enumerate(maps):
             for joint, w in m.sources:
                 self._weights[r, JOINT_INDEX[joint]] = w
+        self._inverse = _inverse_matrix(self._span[:, None] * self._weights)
 
     @classmethod
     def for_env(cls, env, **kwargs) -> "Retargeter":
@@ -246,6 +255,65 @@ class Retargeter:
         from lerobot_env_telecatch.actions import from_ctrl
 
         return from_ctrl(self.targets(angles, wrist), self.low, self.high).astype(np.float32)
+
+    # ---- the inverse mapping: robot targets -> the human pose that commands them ----------------------
+    def robot_to_human_normalised(self, hand_targets: np.ndarray) -> np.ndarray:
+        """(A,) hand actuator targets (ctrl units) -> (20,) normalised human pose ``n`` whose forward
+        mapping reproduces them as closely as the map allows (see ``_inverse_matrix``); clipped to the
+        glove's [-0.5, 1.5] like ``HumanCalibration.normalise``."""
+        t = np.clip(np.asarray(hand_targets, dtype=np.float64).reshape(-1), self.low[N_BASE:], self.high[N_BASE:])
+        rhs = t[self._rows - N_BASE] - self._at0
+        return np.clip(self._inverse @ rhs, -0.5, 1.5)
+
+    def robot_to_human(self, hand_targets: np.ndarray, calibration: HumanCalibration | None = None) -> np.ndarray:
+        """(A,) hand actuator targets -> (20,) glove angles (rad) of the hand calibrated by ``calibration``
+        (default: this retargeter's). ``hand_targets(robot_to_human(t)) == t`` wherever the map can
+        express ``t`` (see ``robot_to_human_normalised``)."""
+        return (calibration or self.calibration).angles(self.robot_to_human_normalised(hand_targets))
+
+    def inverse(self, targets: np.ndarray, calibration: HumanCalibration | None = None
+                ) -> tuple[np.ndarray, WristPose]:
+        """(6 + A,) actuator targets (base then hand, ctrl units) -> (glove angles, wrist pose)."""
+        targets = np.asarray(targets, dtype=np.float64).reshape(-1)
+        return self.robot_to_human(targets[N_BASE:], calibration), self.wrist.wrist_pose(targets[:N_BASE])
+
+    def action_to_human(self, action: np.ndarray, calibration: HumanCalibration | None = None
+                        ) -> tuple[np.ndarray, WristPose]:
+        """The env's normalised action -> (glove angles, wrist pose) that retarget back to it."""
+        from lerobot_env_telecatch.actions import to_ctrl
+
+        return self.inverse(to_ctrl(np.asarray(action, dtype=np.float64), self.low, self.high), calibration)
+
+
+# Human synergies that pin down what a robot map leaves free: each finger's DIP follows its PIP (the
+# tendon coupling of a human finger) -- e.g. ShadowHand drives J1 from 0.6 PIP + 0.4 DIP, so the robot
+# target alone does not say how the human split it. Human joints nothing maps (Shadow's middle spread)
+# stay at the open / neutral pose.
+_SYNERGIES = tuple((f"{f}_pip_flex", f"{f}_dip_flex") for f in FINGERS[1:])
+_PRIOR_WEIGHT = 1e-6  # within the null space: the synergies first, then the open hand
+
+
+def _inverse_matrix(a: np.ndarray) -> np.ndarray:
+    """(20, M) matrix X with n = X @ (targets - at_0) for the map targets - at_0 = A n.
+
+    n = A+ b (least squares: a human joint that drives two actuators, e.g. Shadow's little MCP -> LFJ4
+    and LFJ2, fits both as well as it can), then moved within A's null space -- which leaves A n, the
+    robot targets, unchanged -- to the pose that best follows the synergies (``_SYNERGIES``) and, last,
+    stays nearest the open hand. Exact on the map's image: forward(inverse(t)) == t there."""
+    u, sv, vt = np.linalg.svd(a, full_matrices=True)
+    rank = int((sv > 1e-9 * max(sv.max(initial=0.0), 1.0)).sum())
+    pinv = np.linalg.pinv(a, rcond=1e-9)
+    null = vt[rank:].T                                   # (20, k) orthonormal basis of A's null space
+    if null.shape[1] == 0:
+        return pinv
+    reg = _PRIOR_WEIGHT * np.eye(N_HUMAN)
+    for i, j in _SYNERGIES:
+        d = np.zeros(N_HUMAN)
+        d[JOINT_INDEX[i]], d[JOINT_INDEX[j]] = 1.0, -1.0
+        reg += np.outer(d, d)
+    # n = n0 + N y with y = argmin (n0 + N y)' R (n0 + N y)
+    y_of_n0 = -np.linalg.solve(null.T @ reg @ null, null.T @ reg)
+    return (np.eye(N_HUMAN) + null @ y_of_n0) @ pinv
 
 
 # ---- known poses, in normalised units (open hand, fist, pinch), for tests and calibration prompts --

@@ -17,7 +17,7 @@ tests/test_env_fast_paths.py). About 1.3-1.5 rays are cast per hit.
 
 The hand's mesh collision geoms are left out unless ``CameraConfig.hand_meshes`` is set: ShadowHand's
 forearm mesh costs ~20 us per ray (0.3-0.6 us for the primitives) and would be ~60% of the cloud's
-points, for ~20x the cost (BENCHMARKS_env.md); the LinkerHand-class hands have no forearm at all.
+points, for ~20x the cost (BENCHMARKS.md); the LinkerHand-class hands have no forearm at all.
 """
 from __future__ import annotations
 

@@ -80,7 +80,7 @@ class PointCloudDiffusionConfig(DiffusionConfig):
     horizon: int = 16
     n_action_steps: int = 8
     drop_n_last_frames: int = 7  # horizon - n_action_steps - n_obs_steps + 1
-    down_dims: tuple[int, ...] = (48, 96)  # sized for batch-1 CPU latency: BENCHMARKS_policies.md
+    down_dims: tuple[int, ...] = (48, 96)  # sized for batch-1 CPU latency: BENCHMARKS.md
     noise_scheduler_type: str = "DDIM"
     num_train_timesteps: int = 100
     num_inference_steps: int | None = 10

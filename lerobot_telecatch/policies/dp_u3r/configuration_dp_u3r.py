@@ -17,7 +17,7 @@ class DPU3RConfig(PointCloudDiffusionConfig):
         normalised units (the cloud is min-max normalised per xyz to [-1, 1] before the encoder).
     point_mlp_dims: per-point MLP widths; the last one is the global feature dim (256). Two layers
         (32, 256) by default: the per-point MLP over 2 x 1300 points is the largest cost of a chunk after
-        the UNet (BENCHMARKS_policies.md); the paper's feature size is kept.
+        the UNet (BENCHMARKS.md); the paper's feature size is kept.
     attention_heads: heads of the attention module A({f_i}, f^g) -> z (Eq. 7).
     recon_hidden: width of the reconstruction head p^ = R(f_i, z).
     """

@@ -48,7 +48,10 @@ def test_wrapper_adds_reference_and_drives():
     est.reset(seed=3)
     for _ in range(4):
         o, *_ = est.step(np.zeros(26))
-    assert np.allclose(o["object_dynamics"][:3], o["environment_state"][7:10], atol=0.15)
+    # An exponentially smoothed backward difference lags a free fall by (1/2 + (1 - a) / a) frames of g * dt.
+    a, dt = 0.5, 1.0 / 60.0
+    lag = (0.5 + (1 - a) / a) * 9.81 * dt
+    assert np.allclose(o["object_dynamics"][:3], o["environment_state"][7:10], atol=lag + 0.05)
 
 
 def test_env_config_operator_fields():

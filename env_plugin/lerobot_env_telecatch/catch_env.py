@@ -237,20 +237,9 @@ class TelecatchEnv(gym.Env):
             st[13:16], st[0:3], st[3:7], self.target_quat.tolist(), tips, tip_lin, tip_ang, a[N_BASE:],
             self._v_force, self._v_vel, dropped_now)
         terminated = self.dropped
-        steps = self.step_count
-        done = steps >= self.cfg.episode_steps
-        info = {
-            "is_success": is_success(self.hold_streak, self.dropped, steps, self.cfg.episode_steps, succ)
-            if done else False,
-            "dropped": self.dropped,
-            "object_palm_distance": distance,
-            "n_hand_contacts": n_contacts,
-            "in_contact": n_contacts > 0,
-            "holding": holding,
-            "hold_streak": self.hold_streak,
-            "step": steps,
-            "reward_terms": weighted,
-        }
+        done = self.step_count >= self.cfg.episode_steps
+        info = self._info(n_contacts=n_contacts, holding=holding, distance=distance)
+        info["reward_terms"] = weighted
         return self._observation(state), reward, terminated, done and not terminated, info
 
     def _reward_terms(self, action: np.ndarray, dropped_now: bool) -> dict:

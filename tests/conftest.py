@@ -20,3 +20,14 @@ def policy_dataset_root(tmp_path_factory):
     root = tmp_path_factory.mktemp("policy_dataset") / "telecatch_policy_test"
     write_rollout_dataset(root)
     return root
+
+
+@pytest.fixture
+def one_torch_thread():
+    """Small CPU models run much faster on one torch thread; restores the count afterwards."""
+    import torch
+
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)

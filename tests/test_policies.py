@@ -23,12 +23,7 @@ REPO_ID = "telecatch/policy-test"
 POLICY_TYPES = ["dp_u3r", "dp3"]
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _meta(root) -> LeRobotDatasetMetadata:

@@ -36,12 +36,7 @@ CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs" / "policies"
 ATOL = 2e-5  # float32 round-off of a 10-step chunk (observed max 1e-5 with random weights)
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 # ---------------------------------------------------------------------------------------------------

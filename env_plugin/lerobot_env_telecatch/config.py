@@ -94,3 +94,8 @@ class CatchConfig:
     @property
     def substeps(self) -> int:
         return round(1.0 / (self.control_hz * self.physics_dt))
+
+
+def headless_config(launch_mode: str = "throw") -> CatchConfig:
+    """The state-only setting of RL, expert evaluation and baselines: no point cloud, no visual meshes."""
+    return CatchConfig(point_cloud=False, visual_meshes=False, launch=LaunchConfig(mode=launch_mode))

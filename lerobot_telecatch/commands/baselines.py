@@ -8,7 +8,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from lerobot_env_telecatch.catch_env import TelecatchEnv
-from lerobot_env_telecatch.config import CatchConfig
+from lerobot_env_telecatch.config import headless_config
 from lerobot_env_telecatch.objects import TRAIN_OBJECTS, get_object
 
 from ..baselines import evaluate_baselines
@@ -33,8 +33,7 @@ def baseline_table(results: dict, episodes: int) -> str:
 
 
 def run(cfg: BaselinesConfig) -> int:
-    catch = CatchConfig(point_cloud=False, visual_meshes=False)
-    catch.launch.mode = cfg.launch_mode
+    catch = headless_config(cfg.launch_mode)
     seeds = [cfg.seed * 100_000 + i for i in range(cfg.episodes)]
     results = {}
     for name in tqdm(cfg.objects, desc="baselines"):

@@ -33,24 +33,12 @@ class DemoConfig:
 
 def _policy(hand: str):
     from ..expert.checkpoint import ExpertPolicy, shipped_expert_dir
-    from ..expert.observations import privileged_observation
+    from ..expert.evaluate import expert_as_policy
 
     folder = shipped_expert_dir(hand)
     if not (folder / "expert.json").exists():
         return "fixed-time grasp (no shipped expert for this hand)", fixed_time_grasp(14)
-    expert = ExpertPolicy.load(folder)
-    objects = list(expert.meta.objects)
-    prev = {}
-
-    def policy(env, obs, step):
-        if step == 0:
-            prev[id(env)] = np.zeros(env.n_actions)
-        slot = objects.index(env.idx.obj.name) if env.idx.obj.name in objects else -1
-        action = expert.act(privileged_observation(env, prev[id(env)], slot, len(objects)))
-        prev[id(env)] = action
-        return action
-
-    return f"PPO expert ({folder.name})", policy
+    return f"PPO expert ({folder.name})", expert_as_policy(ExpertPolicy.load(folder))
 
 
 def _rollout(env: TelecatchEnv, policy, seed: int, record: bool):

@@ -10,7 +10,7 @@ import torch
 from tqdm import tqdm
 
 from lerobot_env_telecatch.catch_env import TelecatchEnv
-from lerobot_env_telecatch.config import CatchConfig
+from lerobot_env_telecatch.config import CatchConfig, headless_config
 from lerobot_env_telecatch.objects import get_object
 
 from ..stats import Rate
@@ -22,6 +22,24 @@ EVAL_SEED_OFFSET = 10_000_000  # evaluation seeds never overlap the training env
 
 def episode_seed(seed: int, object_index: int, episode: int) -> int:
     return EVAL_SEED_OFFSET + seed * 100_000 + object_index * 1_000 + episode
+
+
+def expert_as_policy(expert: ExpertPolicy):
+    """The expert as a ``policy(env, obs, step) -> action`` (the baselines' interface); it keeps the
+    previous action per env and resets it at step 0."""
+    objects = list(expert.meta.objects)
+    prev: dict[int, np.ndarray] = {}
+
+    def policy(env: TelecatchEnv, obs: dict, step: int) -> np.ndarray:
+        if step == 0:
+            prev[id(env)] = np.zeros(env.n_actions)
+        name = env.idx.obj.name
+        slot = objects.index(name) if name in objects else -1
+        action = expert.act(privileged_observation(env, prev[id(env)], slot, len(objects)))
+        prev[id(env)] = action
+        return action
+
+    return policy
 
 
 def run_expert_episode(env: TelecatchEnv, expert: ExpertPolicy, slot: int, n_objects: int, seed: int,
@@ -42,7 +60,7 @@ def run_expert_episode(env: TelecatchEnv, expert: ExpertPolicy, slot: int, n_obj
 def evaluate_expert(expert: ExpertPolicy, objects: list[str], episodes: int, seed: int = 0,
                     catch: CatchConfig | None = None, progress: bool = True) -> dict[str, Rate]:
     torch.set_num_threads(1)
-    catch = catch or CatchConfig(point_cloud=False, visual_meshes=False)
+    catch = catch or headless_config()
     trained = list(expert.meta.objects)
     rates = {}
     bar = tqdm(total=episodes * len(objects), desc="eval-expert", disable=not progress)
@@ -83,8 +101,7 @@ class EvalExpertConfig:
 def run(cfg: EvalExpertConfig) -> int:
     expert = ExpertPolicy.load(cfg.checkpoint or shipped_expert_dir(cfg.hand))
     objects = cfg.objects or list(expert.meta.objects)
-    catch = CatchConfig(point_cloud=False, visual_meshes=False)
-    catch.launch.mode = cfg.launch_mode
+    catch = headless_config(cfg.launch_mode)
     rates = evaluate_expert(expert, objects, cfg.episodes, cfg.seed, catch)
     table = rates_table(rates, f"Expert {expert.meta.hand}, launch={cfg.launch_mode}, seed={cfg.seed}")
     print(table)

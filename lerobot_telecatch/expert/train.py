@@ -18,7 +18,7 @@ import torch
 from rsl_rl.runners import OnPolicyRunner
 from tqdm import tqdm
 
-from lerobot_env_telecatch.config import CatchConfig
+from lerobot_env_telecatch.config import headless_config
 from lerobot_env_telecatch.objects import TRAIN_OBJECTS
 
 from .checkpoint import ExpertMeta, ExpertPolicy, export_actor
@@ -56,8 +56,7 @@ def run(cfg: TrainRLConfig) -> int:
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "train_config.json").write_text(json.dumps(asdict(cfg), indent=2, default=str))
-    catch = CatchConfig(point_cloud=False, visual_meshes=False)
-    catch.launch.mode = cfg.launch_mode
+    catch = headless_config(cfg.launch_mode)
     env = CatchVecEnv(VecEnvConfig(num_envs=cfg.num_envs, hand=cfg.hand, objects=tuple(cfg.objects), seed=cfg.seed,
                                    reward_scale=cfg.reward_scale, catch=catch))
     runner = OnPolicyRunner(env, cfg.ppo.to_rsl_rl(), log_dir=str(out), device="cpu")

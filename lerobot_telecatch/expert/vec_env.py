@@ -14,7 +14,7 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from lerobot_env_telecatch.catch_env import TelecatchEnv
-from lerobot_env_telecatch.config import CatchConfig
+from lerobot_env_telecatch.config import CatchConfig, headless_config
 from lerobot_env_telecatch.objects import TRAIN_OBJECTS, get_object
 
 from .observations import observation_dim, privileged_observation
@@ -27,7 +27,7 @@ class VecEnvConfig:
     objects: tuple[str, ...] = TRAIN_OBJECTS
     seed: int = 22                      # the paper's random seed
     reward_scale: float = 0.1
-    catch: CatchConfig = field(default_factory=lambda: CatchConfig(point_cloud=False, visual_meshes=False))
+    catch: CatchConfig = field(default_factory=headless_config)
 
 
 class CatchVecEnv(VecEnv):

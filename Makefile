@@ -5,7 +5,7 @@ STAMP := $(VENV)/.telecatch-installed
 export HF_HUB_OFFLINE ?= 1
 export MUJOCO_GL ?= egl
 
-.PHONY: install demo test test-slow bench clean
+.PHONY: install demo env-demo paper test test-slow bench clean
 
 $(STAMP): pyproject.toml env_plugin/pyproject.toml
 	@test -x $(PY) || $$(scripts/find-python312) -m venv $(VENV)
@@ -15,9 +15,19 @@ $(STAMP): pyproject.toml env_plugin/pyproject.toml
 
 install: $(STAMP)
 
-# The main job on its embedded defaults (shipped expert, local datasets/checkpoints, no Hub account).
+# The main job on its embedded defaults (shipped expert, local datasets/checkpoints, no Hub account):
+# collect -> lerobot-train DP-U3R -> Table 2 -> Tele-Pure vs Tele-Catch -> videos -> report.md.
+# Resumable: re-running skips finished stages.
 demo: install
+	$(VENV)/bin/telecatch pipeline --preset=demo --out outputs/pipeline/demo
+
+# A one-minute look at the env alone: the shipped expert vs a still hand, video + summary.
+env-demo: install
 	$(VENV)/bin/telecatch demo --out outputs/demo
+
+# The full-scale run of configs/pipeline/paper.json (hours; trains on a GPU when one is present).
+paper: install
+	$(VENV)/bin/telecatch pipeline --preset=paper --out outputs/pipeline/paper
 
 # The test suite CI runs (heavy runs are marked `slow` and skipped here).
 test: install
@@ -26,8 +36,9 @@ test: install
 test-slow: install
 	$(PY) -m pytest -m slow -q
 
+# Every bench/ script; rewrites BENCHMARKS.md's generated block (e.g. BENCH_ARGS="--only daim --quick").
 bench: install
-	$(PY) bench/run_all.py
+	$(PY) bench/run_all.py $(BENCH_ARGS)
 
 clean:
 	rm -rf outputs .pytest_cache

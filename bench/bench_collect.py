@@ -1,6 +1,7 @@
 """Collector throughput: frames/s of ``telecatch collect`` with 1300-point clouds, one worker on one core.
 
-    .venv/bin/python bench/bench_collect.py [--checkpoint DIR] [--episodes_per_object 25] [--out outputs/bench/collect.json]
+    .venv/bin/python bench/bench_collect.py [--checkpoint DIR] [--episodes_per_object 25] [--json PATH]
+    .venv/bin/python bench/bench_collect.py --objects ball --episodes_per_object 2 --episode_steps 20   # smoke test
 
 1. End to end: ``telecatch collect`` (workers=1, pinned to one CPU core, torch 1 thread) over 2 objects,
    50-step episodes, ``keep_all`` so every simulated frame is written (the filter changes how many frames
@@ -19,12 +20,13 @@ import argparse
 import json
 import os
 import shutil
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+
+from _common import BenchRun, Figure, add_json_option
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -40,11 +42,15 @@ def pick_checkpoint(arg: str | None, tmp: Path) -> Path:
     raise SystemExit("no expert checkpoint found; pass --checkpoint")
 
 
-def load_line() -> str:
-    try:
-        return "load average " + " ".join(open("/proc/loadavg").read().split()[:3]) + f" on {os.cpu_count()} cores"
-    except OSError:
-        return ""
+def figures(result: dict) -> list[Figure]:
+    return [Figure("collect_frames_per_s", "collector frames/s with clouds, one core, end to end (wall clock)",
+                   result["frames_per_s_end_to_end"], "frames/s", ">= 300"),
+            Figure("collect_frames_per_cpu_s", "the same per CPU-second of the collector (dedicated-core estimate)",
+                   result["frames_per_cpu_s_end_to_end"], "frames/s", ">= 300"),
+            Figure("collect_rollout_stage_frames_per_s", "collector's rollout stage alone (env + cloud + expert)",
+                   result["frames_per_s_rollout_stage"], "frames/s"),
+            Figure("collect_q_tau_pass_rate", "Q(tau) pass rate of this expert's rollouts",
+                   100 * result["q_tau_pass_rate_of_this_expert"], "%")]
 
 
 def breakdown(cfg, checkpoint: Path, n_frames: int) -> dict:
@@ -100,8 +106,9 @@ def main() -> int:
     ap.add_argument("--episodes_per_object", type=int, default=25)
     ap.add_argument("--episode_steps", type=int, default=50)
     ap.add_argument("--core", type=int, default=None, help="CPU core to pin to (default: the last one)")
-    ap.add_argument("--out", default="outputs/bench/collect.json")
+    add_json_option(ap, default="outputs/bench/collect.json", alias="--out")
     args = ap.parse_args()
+    bench_run = BenchRun()
 
     core = args.core if args.core is not None else (os.cpu_count() or 1) - 1
     if hasattr(os, "sched_setaffinity"):
@@ -147,14 +154,11 @@ def main() -> int:
             "expert": {"iterations": col["expert"]["iterations"], "sha256": col["expert"]["sha256"][:16]},
             "settings": {"objects": args.objects, "episodes_per_object": args.episodes_per_object,
                          "episode_steps": args.episode_steps, "n_points": 1300, "core": core, "torch_threads": 1},
-            "machine": load_line(), "python": sys.version.split()[0],
         }
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=2))
+    bench_run.write(args.json, figures(result), result)
     return 0
 
 

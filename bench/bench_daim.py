@@ -1,7 +1,8 @@
 """DAIM's overhead on one action-chunk inference: the same random-weight LeRobot diffusion policy with and
-without DAIM attached, interleaved in the same process, one torch thread. Writes JSON to stdout.
+without DAIM attached, interleaved in the same process, one torch thread. Prints JSON (and writes it to --json).
 
-    .venv/bin/python bench/bench_daim.py [--reps 30] [--sizes tiny,default]
+    .venv/bin/python bench/bench_daim.py [--reps 30] [--sizes tiny,default] [--json outputs/bench/daim.json]
+    .venv/bin/python bench/bench_daim.py --reps 3 --sizes tiny --hook-reps 100   # smoke test
 """
 from __future__ import annotations
 
@@ -16,6 +17,8 @@ from lerobot_telecatch.daim.denoise_hook import (OBJECT_DYNAMICS_KEY, TELEOP_ACT
                                                  attach_daim)
 from lerobot_telecatch.daim.schedule import DAIMConfig
 from lerobot_telecatch.daim.testing import tiny_diffusion_policy
+
+from _common import BenchRun, Figure, add_json_option
 
 SIZES = {"tiny": (32, 64), "small": (128, 256, 512), "default": (512, 1024, 2048)}  # LeRobot's default UNet
 
@@ -78,17 +81,29 @@ def hook_cost_us(reps: int = 2000) -> float:
     return round(1e6 * (statistics.median(times) - statistics.median(bare)), 1)
 
 
+def figures(out: dict) -> list[Figure]:
+    figs = [Figure(f"daim_overhead_pct_{r['size']}", f"DAIM overhead on one chunk, UNet {tuple(r['down_dims'])} "
+                   f"({r['reps']} reps, interleaved)", r["overhead_pct"], "%", "<= 3") for r in out["results"]]
+    return figs + [Figure("daim_hook_us_per_chunk", "DAIM hook alone per chunk (context, weights, 10 blends)",
+                          out["hook_only_us_per_chunk"], "us")]
+
+
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=30)
     ap.add_argument("--sizes", default="tiny,small,default")
     ap.add_argument("--mixer", default="daim")
+    ap.add_argument("--hook-reps", type=int, default=2000, help="repetitions timing the hook alone")
+    add_json_option(ap)
     args = ap.parse_args()
+    bench_run = BenchRun()
     torch.set_num_threads(1)
     rows = [bench(s, args.reps if s != "default" else max(5, args.reps // 3), args.mixer)
             for s in args.sizes.split(",")]
-    print(json.dumps({"torch_threads": torch.get_num_threads(), "hook_only_us_per_chunk": hook_cost_us(),
-                      "results": rows}, indent=2))
+    out = {"torch_threads": torch.get_num_threads(), "hook_only_us_per_chunk": hook_cost_us(args.hook_reps),
+           "results": rows}
+    print(json.dumps(out, indent=2))
+    bench_run.write(args.json, figures(out), out)
 
 
 if __name__ == "__main__":

@@ -11,13 +11,11 @@
    on a subset, the brute-force cast of every ray (hits checked identical), the same camera with the
    hand's mesh geoms (ShadowHand's forearm) included, and the legacy 64 x 48 camera, interleaved.
 
-    python bench/bench_env.py --seconds 60 --json bench_env.json
+    python bench/bench_env.py --seconds 60 --json outputs/bench/env.json
 """
 from __future__ import annotations
 
 import argparse
-import json
-import platform
 import time
 from dataclasses import replace
 
@@ -26,7 +24,9 @@ import numpy as np
 
 from lerobot_env_telecatch.catch_env import TelecatchEnv
 from lerobot_env_telecatch.point_cloud import CameraConfig, DepthCamera
-from lerobot_env_telecatch.randomization import apply_episode_params
+from lerobot_env_telecatch.randomization import apply_episode_params, refresh_derived_constants
+
+from _common import BenchRun, Figure, add_json_option
 
 FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
 LEGACY_CAMERA = CameraConfig(pos=(0.42, -0.42, 1.02), look_at=(0.0, 0.0, 0.62), fovy_deg=44.0, width=64, height=48,
@@ -64,10 +64,15 @@ def env_block(env: TelecatchEnv, n_steps: int, action: np.ndarray) -> tuple[floa
 
 
 def raw_block(env: TelecatchEnv, data: mujoco.MjData, episodes: list, ctrl: np.ndarray) -> float:
-    """Seconds of raw physics replaying ``episodes`` (set-up of each episode not timed)."""
+    """Seconds of raw physics replaying ``episodes`` (set-up of each episode not timed). Each episode
+    starts as the env's reset left it: its parameters, the constants MuJoCo derives from them
+    (``mj_setConst``: masses, the solver's mean inertia) and a zero warm start (``mj_resetData``;
+    the state does not hold it), so the replay is the env's trajectory bit for bit."""
     m, sub, total = env.model, env.cfg.substeps, 0.0
     for params, start, length in episodes:
         apply_episode_params(m, env.nominal, env.idx, params)
+        refresh_derived_constants(m, data)  # ``data`` is scratch here: env.data is not touched
+        mujoco.mj_resetData(m, data)
         mujoco.mj_setState(m, data, start, FULL)
         data.ctrl[:] = ctrl
         t0 = time.perf_counter()
@@ -76,6 +81,7 @@ def raw_block(env: TelecatchEnv, data: mujoco.MjData, episodes: list, ctrl: np.n
                 mujoco.mj_step(m, data)
         total += time.perf_counter() - t0
     apply_episode_params(m, env.nominal, env.idx, env.episode_params)  # the env's current episode
+    refresh_derived_constants(m, data)
     return total
 
 
@@ -193,10 +199,29 @@ def bench_cloud(hands, objects, seconds: float, check_every: int = 4, repeats: i
     return out
 
 
+def figures(results: dict) -> list[Figure]:
+    figs = [Figure(f"env_raw_ratio_{r['hand']}_{r['object']}",
+                   f"env / raw physics control steps/s, {r['hand']} {r['object']} (cloud off, resets included)",
+                   r["ratio"], target=">= 0.7") for r in results["ratio"]]
+    figs += [Figure(f"env_raw_ratio_cloud_{r['hand']}_{r['object']}",
+                    f"env / raw physics control steps/s, {r['hand']} {r['object']} (cloud on)", r["ratio"])
+             for r in results["ratio_cloud"]]
+    c = results["cloud"]
+    return figs + [
+        Figure("env_cloud_ms_median", "depth-camera cloud per frame, 1300 points, one core (median of best of 3)",
+               c["ms_median"], "ms", "<= 1.5"),
+        Figure("env_cloud_ms_single_shot", "depth-camera cloud per frame, single shot (median)",
+               c["ms_single_shot_median"], "ms"),
+        Figure("env_cloud_hits_median", "depth-camera hits on hand and object per frame (median)",
+               c["hits_median"], "hits", ">= 1300"),
+        Figure("env_cloud_frames_ge_1300_hits", "frames with >= 1300 hits", 100 * c["frac_frames_ge_1300_hits"], "%"),
+    ]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=60.0, help="total time budget (approximate)")
-    ap.add_argument("--json", default=None, help="write the results to this file")
+    add_json_option(ap)
     ap.add_argument("--hands", nargs="+", default=["shadow", "linker16"])
     ap.add_argument("--ratio-objects", nargs="+", default=["ball", "teapot"])
     ap.add_argument("--cloud-objects", nargs="+", default=["ball", "cookie", "teapot", "cup", "bottle"])
@@ -204,9 +229,8 @@ def main() -> None:
     args = ap.parse_args()
     n_ratio = len(args.hands) * len(args.ratio_objects)
     t_ratio = 0.6 * args.seconds / (n_ratio * 1.5)  # cloud-off runs get 2/3 of the ratio time
-    results = {"machine": f"{platform.node()} ({platform.processor() or platform.machine()}), "
-                          f"{__import__('os').cpu_count()} CPUs", "date": time.strftime("%Y-%m-%d %H:%M"),
-               "mujoco": mujoco.__version__, "ratio": [], "ratio_cloud": []}
+    bench_run = BenchRun()
+    results = {"ratio": [], "ratio_cloud": []}
     print(f"{'hand':9s} {'object':8s} {'cloud':5s} {'raw ctrl steps/s':>16s} {'env steps/s':>12s} {'ratio':>6s}  (min-max)"
           f"  ratio w/o resets, reset ms, steps/episode")
     for cloud, key, share in ((False, "ratio", 1.0), (True, "ratio_cloud", 0.5)):
@@ -233,10 +257,7 @@ def main() -> None:
     for row in c["per_combo"]:
         print(f"  {row['hand']:9s} {row['object']:8s} {row['ms_median']:.3f} ms  cast {row['rays_cast_median']:5.0f}  "
               f"hits {row['hits_median']:5.0f} (min {row['hits_min']}, >=1300 in {100 * row['frac_frames_ge_1300_hits']:.0f}%)")
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(results, f, indent=2)
-        print(f"wrote {args.json}")
+    bench_run.write(args.json, figures(results), results)
 
 
 if __name__ == "__main__":

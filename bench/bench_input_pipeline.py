@@ -2,6 +2,7 @@
 does) vs the same step fed from in-memory tensors; and LeRobot's own item read time for reference.
 
     .venv/bin/python bench/bench_input_pipeline.py [--policy dp_u3r] [--batch-size 32] [--steps 6]
+    .venv/bin/python bench/bench_input_pipeline.py --batch-size 2 --steps 2 --episodes 4 --item-reads 20  # smoke test
 
 The dataset has our schema (1300 x 3 cloud column) with synthetic values (reading speed does not
 depend on them). The DataLoader runs in-process (num_workers=0) so all loading cost lands in the
@@ -11,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
 import tempfile
 import time
@@ -27,6 +27,8 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.policies.factory import make_policy, make_pre_post_processors
 from lerobot_telecatch.expert.dataset_schema import ENV_STATE_NAMES, FPS, dataset_features
 from lerobot_telecatch.policies import fast_dataset
+
+from _common import BenchRun, Figure, add_json_option
 
 REPO = "telecatch/bench-input"
 
@@ -66,14 +68,27 @@ def item_ms(ds: LeRobotDataset, n: int, original: bool) -> float:
     return (time.perf_counter() - start) / n * 1e3
 
 
+def figures(res: dict) -> list[Figure]:
+    setting = f"{res['policy']}, batch {res['batch_size']}"
+    return [Figure(f"input_step_ratio_{res['policy']}", f"training step fed from the dataset / in-memory ({setting}, "
+                   "median)", res["ratio_dataset_over_memory"], target="<= 1.1"),
+            Figure(f"input_step_ratio_min_{res['policy']}", f"the same, ratio of the fastest steps ({setting})",
+                   res["ratio_of_min_step_times"]),
+            Figure("input_item_ms_fast_reader", "dataset item read, our fast reader", res["item_ms_fast_reader"], "ms"),
+            Figure("input_item_ms_lerobot_reader", "dataset item read, LeRobot's reader", res["item_ms_lerobot_reader"],
+                   "ms")]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--policy", default="dp_u3r", choices=["dp_u3r", "dp3", "diffusion"])
     ap.add_argument("--batch-size", type=int, default=32)
     ap.add_argument("--steps", type=int, default=6)
     ap.add_argument("--episodes", type=int, default=24)
-    ap.add_argument("--out", type=Path, default=Path("outputs/bench/input_pipeline.json"))
+    ap.add_argument("--item-reads", type=int, default=200, help="items read to time our reader (LeRobot's: 1/20)")
+    add_json_option(ap, default="outputs/bench/input_pipeline.json", alias="--out")
     args = ap.parse_args()
+    bench_run = BenchRun()
     torch.set_num_threads(1)
     torch.manual_seed(0)
     with tempfile.TemporaryDirectory() as tmp:
@@ -118,11 +133,11 @@ def main() -> None:
                 start = time.perf_counter()
                 feed()
                 times.append(time.perf_counter() - start)
-        fast_item = item_ms(ds, 200, original=False)
-        orig_item = item_ms(ds, 10, original=True)
+        fast_item = item_ms(ds, args.item_reads, original=False)
+        orig_item = item_ms(ds, max(args.item_reads // 20, 1), original=True)
         res = {
             "policy": args.policy, "batch_size": args.batch_size, "steps": args.steps, "threads": 1,
-            "num_workers": 0, "frames": len(ds), "load_avg_1min": os.getloadavg()[0],
+            "num_workers": 0, "frames": len(ds),
             "step_s_median_dataset": statistics.median(t_ds), "step_s_median_memory": statistics.median(t_mem),
             "ratio_dataset_over_memory": statistics.median(t_ds) / statistics.median(t_mem),
             "ratio_of_min_step_times": min(t_ds) / min(t_mem),
@@ -131,9 +146,8 @@ def main() -> None:
             "item_ms_fast_reader": fast_item, "item_ms_lerobot_reader": orig_item,
             "fast_reader_installed": fast_dataset.is_installed(),
         }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(res, indent=2))
     print(json.dumps(res, indent=2))
+    bench_run.write(args.json, figures(res), res)
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@ DP (LeRobot diffusion), DP3 and DP-U3R with the same UNet, schedule and horizon,
     .venv/bin/python bench/bench_policies.py                 # the shipped configs/policies/*.json
     .venv/bin/python bench/bench_policies.py --down-dims 64 128 --point-mlp-dims 64 256 --train-steps 0
     .venv/bin/python bench/bench_policies.py --components     # one UNet call / the encoder alone
+    .venv/bin/python bench/bench_policies.py --rounds 1 --iters 2 --online-chunks 2 --train-steps 1  # smoke test
 
 Policies are randomly initialised (latency does not depend on the weights). Every measurement alternates
 the policies / variants call by call, so a shared, busy CPU biases none of them, and records both wall
@@ -18,9 +19,6 @@ Offline chunks get a new observation every call (no frame feature can be reused)
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import platform
 import statistics
 import time
 from dataclasses import asdict
@@ -37,6 +35,8 @@ from lerobot_telecatch.policies.latency import (
     shipped_policy_fields,
     use_fast_sampling,
 )
+
+from _common import BenchRun, Figure, add_json_option
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -101,14 +101,31 @@ def components(policies: dict, n_iter: int) -> dict[str, dict[str, float]]:
                 "wall_median_ms": statistics.median(wall[k])} for k in fns}
 
 
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
+def slug(policy: str) -> str:
+    return policy.lower().replace("-", "")
+
+
+def figures(result: dict) -> list[Figure]:
+    lat, ratio = result["latency_ms"], result["ratio_dpu3r_over_dp"]
+    figs = []
+    for name in result["params_M"]:
+        fast = lat[f"{name}/fast"]
+        target = "<= 15" if name == "DP-U3R" else None
+        figs += [Figure(f"policy_{slug(name)}_chunk_wall_ms", f"{name} chunk latency, 10 DDIM steps, batch 1, 1 thread "
+                        "(fast path, wall median)", fast["wall_median_ms"], "ms", target),
+                 Figure(f"policy_{slug(name)}_chunk_cpu_ms", f"{name} chunk latency (fast path, CPU median)",
+                        fast["cpu_median_ms"], "ms")]
+    figs += [Figure(f"policy_dpu3r_over_dp_{clock}", f"DP-U3R / DP chunk latency, same UNet (fast path, {clock})",
+                    ratio[f"fast/{clock}_median_ms"], target="<= 1.2") for clock in ("wall", "cpu")]
+    figs += [Figure(f"policy_{slug(name)}_train_samples_per_s",
+                    f"{name} training samples/s (batch {result['train_batch']}, forward + backward + Adam)",
+                    value, "samples/s") for name, value in result["train_samples_per_s"].items()]
+    return figs
+
+
+def component_figures(comp: dict) -> list[Figure]:
+    return [Figure("policy_component_" + name.split(" ")[0].replace("/", "_").replace("-", "").lower(),
+                   f"{name} (CPU median)", v["cpu_median_ms"], "ms") for name, v in comp.items()]
 
 
 def main() -> None:
@@ -123,11 +140,11 @@ def main() -> None:
     ap.add_argument("--train-batch", type=int, default=16)
     ap.add_argument("--train-steps", type=int, default=2, help="0: skip the training throughput")
     ap.add_argument("--components", action="store_true", help="only one UNet call / the encoder alone")
-    ap.add_argument("--out", type=Path, default=ROOT / "outputs" / "bench" / "policies.json")
+    add_json_option(ap, default=ROOT / "outputs" / "bench" / "policies.json", alias="--out")
     args = ap.parse_args()
+    bench_run = BenchRun()
     torch.set_num_threads(1)
     torch.manual_seed(0)
-    load_before = os.getloadavg()
 
     overrides = {}
     if args.kernel_size is not None:
@@ -139,13 +156,12 @@ def main() -> None:
     if args.components:
         comp = components(fast, n_iter=20 * args.iters)
         print(f"UNet {fast['DP-U3R'].config.down_dims} k{fast['DP-U3R'].config.kernel_size}, encoders "
-              f"{fast['DP-U3R'].config.point_mlp_dims}; load avg {load_before[0]:.2f} -> {os.getloadavg()[0]:.2f}")
+              f"{fast['DP-U3R'].config.point_mlp_dims}")
         for k, v in comp.items():
             print(f"{k:48s} cpu median {v['cpu_median_ms']:6.3f} min {v['cpu_min_ms']:6.3f}  wall median "
                   f"{v['wall_median_ms']:6.3f} ms")
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.with_name(args.out.stem + "_components.json").write_text(json.dumps(
-            {"load_avg_1min": [load_before[0], os.getloadavg()[0]], "components": comp}, indent=2))
+        bench_run.write(args.json.with_name(args.json.stem + "_components.json"), component_figures(comp),
+                        {"components": comp})
         return
     for name, pol in fast.items():
         pol.load_state_dict(stock[name].state_dict())
@@ -191,8 +207,7 @@ def main() -> None:
             ratios[f"{variant}/{clock}"] = summary[f"DP-U3R/{variant}"][clock] / summary[f"DP/{variant}"][clock]
     cfg = fast["DP-U3R"].config
     result = {
-        "machine": {"cpu": cpu_name(), "cores": os.cpu_count(), "torch": torch.__version__, "threads": 1},
-        "load_avg_1min": {"before": load_before[0], "after": os.getloadavg()[0]},
+        "threads": 1,
         "unet": {"down_dims": list(cfg.down_dims), "kernel_size": cfg.kernel_size, "n_groups": cfg.n_groups,
                  "diffusion_step_embed_dim": cfg.diffusion_step_embed_dim},
         "point_mlp_dims": {"DP3": list(fast["DP3"].config.point_mlp_dims), "DP-U3R": list(cfg.point_mlp_dims)},
@@ -208,10 +223,8 @@ def main() -> None:
                      for n, p in stock.items()},
         "train_samples_per_s": train, "train_batch": args.train_batch,
     }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=2))
+    bench_run.write(args.json, figures(result), result)
     print(f"UNet {result['unet']}  encoders {result['point_mlp_dims']}")
-    print(f"load avg (1 min) {load_before[0]:.2f} -> {result['load_avg_1min']['after']:.2f}; {result['machine']}")
     print("| policy | params M (UNet) | stock wall / cpu | fast wall / cpu | online chunk tick wall / cpu "
           "| fast p90 wall | max abs action diff | train samples/s |")
     print("|---|---|---|---|---|---|---|---|")

@@ -78,10 +78,16 @@ class BaselineRates:
     close_step: int  # chosen on calibration seeds, never on the evaluation seeds
 
 
+def calibrate_close_step(env: TelecatchEnv, calibration_episodes: int = 10) -> int:
+    """The fixed-time grasp's close step: the best of CLOSE_STEPS on calibration seeds, which are
+    disjoint from every evaluation seed (never tuned on the seeds it is reported on)."""
+    calib = [CALIBRATION_SEED_OFFSET + i for i in range(calibration_episodes)]
+    return max(CLOSE_STEPS, key=lambda k: success_rate(env, fixed_time_grasp(k), calib).rate)
+
+
 def evaluate_baselines(env: TelecatchEnv, seeds, calibration_episodes: int = 10) -> BaselineRates:
     """Both baselines on ``seeds``; the grasp time is the best of CLOSE_STEPS on separate seeds."""
-    calib = [CALIBRATION_SEED_OFFSET + i for i in range(calibration_episodes)]
-    best = max(CLOSE_STEPS, key=lambda k: success_rate(env, fixed_time_grasp(k), calib).rate)
+    best = calibrate_close_step(env, calibration_episodes)
     return BaselineRates(
         still_open=success_rate(env, still_open, seeds),
         still_cup=success_rate(env, still_cup, seeds),

@@ -41,7 +41,47 @@ COMMANDS = {c.name: c for c in [
             "Tele-Pure vs policy-only vs Tele-Catch success tables with the synthetic operator"),
     Command("teleop", "lerobot_telecatch.daim.live:run", "lerobot_telecatch.daim.live:TeleopConfig",
             "live 60 Hz loop: sim + teleoperator + policy + DAIM"),
+    Command("pipeline", "lerobot_telecatch.pipeline.run:run", "lerobot_telecatch.pipeline.config:PipelineConfig",
+            "the whole pipeline (collect, train, evaluate, report); --preset=demo | paper"),
 ]}
+PRESET_DIRS = {"pipeline": "configs/pipeline"}
+
+
+def expand_preset(name: str, args: list[str]) -> list[str]:
+    """``--preset=<p>`` -> ``--config_path=configs/<...>/<p>.json`` for commands with presets (the
+    working directory's copy if there is one, else the project's); the preset name is kept in the
+    config's ``preset`` field. Without ``--preset`` or ``--config_path`` the dataclass defaults apply."""
+    if name not in PRESET_DIRS:
+        return args
+    from .pipeline.stages import resolve_path
+
+    out = []
+    for arg in args:
+        if arg.startswith("--preset="):
+            preset = arg.split("=", 1)[1]
+            path = resolve_path(f"{PRESET_DIRS[name]}/{preset}.json")
+            if not path.exists():
+                known = sorted(p.stem for p in path.parent.glob("*.json"))
+                raise SystemExit(f"telecatch {name}: unknown --preset={preset!r}; expected one of {known}")
+            out += [f"--config_path={path}", f"--preset={preset}"]
+        else:
+            out.append(arg)
+    return out
+
+
+def expand_bool_flags(config_cls, args: list[str]) -> list[str]:
+    """A bare ``--flag`` naming a top-level bool field means ``--flag=true`` (``telecatch list --json``)."""
+    import dataclasses
+    import typing
+
+    hints = typing.get_type_hints(config_cls)
+    bools = {f.name for f in dataclasses.fields(config_cls) if hints.get(f.name) is bool}
+    out = []
+    for i, arg in enumerate(args):
+        nxt = args[i + 1] if i + 1 < len(args) else None
+        bare = arg.startswith("--") and "=" not in arg and (nxt is None or nxt.startswith("--"))
+        out.append(f"{arg}=true" if bare and arg[2:] in bools else arg)
+    return out
 
 
 def _load(path: str):
@@ -73,7 +113,8 @@ def main(argv: list[str] | None = None) -> int:
     except (ImportError, AttributeError) as err:
         print(f"telecatch {name}: not available in this install ({err})", file=sys.stderr)
         return 2
-    cfg = draccus.parse(config_class=config_cls, args=rest, prog=f"telecatch {name}")
+    args = expand_bool_flags(config_cls, expand_preset(name, rest))
+    cfg = draccus.parse(config_class=config_cls, args=args, prog=f"telecatch {name}")
     result = target(cfg)
     return int(result) if isinstance(result, int) else 0
 

@@ -11,10 +11,7 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
 @pytest.fixture(scope="session")
 def policy_dataset_root(tmp_path_factory):
-    """A small real LeRobotDataset ("telecatch/policy-test") rolled out of the real env (tests/policy_fixtures.py).
-
-    NOTE: reconstructed (the env-tests engineer overwrote this file by mistake); owner please check.
-    """
+    """A small real LeRobotDataset ("telecatch/policy-test") rolled out of the real env (tests/policy_fixtures.py)."""
     from policy_fixtures import write_rollout_dataset
 
     root = tmp_path_factory.mktemp("policy_dataset") / "telecatch_policy_test"

@@ -169,3 +169,19 @@ def test_action_normalizer_matches_lerobot_processor():
     # round trip through the postprocessor's unnormaliser gives the env action back
     back = post(norm(x))
     assert torch.allclose(back[:, :3], x[:, :3], atol=1e-6)
+
+
+def test_policy_alone_keeps_its_chunks_while_a_reference_is_present(policy):
+    """Regression: with mixer "none" a valid reference in every observation must not flush the queue
+    (it once did, so the "policy alone" re-planned every tick while DAIM executed whole chunks)."""
+    policy.reset()
+    handle = attach_daim(policy, DAIMConfig(mixer="none"))
+    handle.n_chunks = handle.n_flushes = 0
+    obs = _batch(b=1, ref=torch.full((1, A), 0.5))
+    obs = {k: (v[:, -1] if v.ndim == 3 else v) for k, v in obs.items()}
+    ticks = 2 * policy.config.n_action_steps
+    for _ in range(ticks):
+        policy.select_action(dict(obs))
+    assert handle.n_flushes == 0 and handle.n_chunks == 2
+    policy.reset()
+    _plain(policy, _batch())

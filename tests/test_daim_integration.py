@@ -100,8 +100,17 @@ def test_eval_teleop_three_modes(tiny_checkpoint, tmp_path):
                            mixers=["daim", "switch"], episode_length=15, out=str(out), plot=True)
     assert run(cfg) == 0
     res = json.loads((out / "results.json").read_text())
-    assert set(res["methods"]) == {"Tele-Pure", "policy:dp", "Tele-Catch(dp)", "switch:dp"}
+    assert set(res["methods"]) == {"Still hand", "Fixed-time grasp", "Tele-Pure", "policy:dp", "Tele-Catch(dp)",
+                                   "switch:dp"}
     assert all(m["mean"]["trials"] == 2 for m in res["methods"].values())
+    # the baseline rows are the baselines module's policies on the same env seeds
+    from lerobot_env_telecatch.catch_env import TelecatchEnv
+    from lerobot_telecatch.baselines import still_cup, success_rate
+    from lerobot_telecatch.daim.eval_teleop import episode_seed
+
+    plain = TelecatchEnv(hand="shadow", object="ball", episode_steps=15, point_cloud=False, render_mode=None)
+    direct = success_rate(plain, still_cup, [episode_seed(cfg, 0, k) for k in range(2)])
+    assert res["methods"]["Still hand"]["mean"]["successes"] == direct.successes
     assert "Tele-Catch(dp)" in (out / "results.md").read_text() and (out / "results.png").is_file()
 
 
@@ -126,3 +135,23 @@ def test_live_loop_records_shared_autonomy_dataset(tiny_checkpoint, tmp_path):
         t[0] += work
     clock.wait()
     assert clock.missed == 1 and clock.ticks == 5
+
+
+def test_eval_episode_is_reproducible_whatever_ran_before(tiny_checkpoint):
+    """The diffusion prior noise is seeded per episode: the same (method, env seed) gives the same actions
+    even after other episodes consumed the global torch RNG."""
+    from lerobot_telecatch.daim.denoise_hook import attach_daim
+    from lerobot_telecatch.daim.eval_teleop import EvalTeleopConfig, load_policy, make_env, run_episode
+    from lerobot_telecatch.daim.schedule import DAIMConfig
+
+    cfg = EvalTeleopConfig(operator="expert", episode_length=12)
+    lp = load_policy("dp", tiny_checkpoint)
+    attach_daim(lp.policy, DAIMConfig(mixer="daim"), preprocessor=lp.preprocessor)
+    env = make_env(cfg, "ball", drives=False, point_cloud=False)
+    first = run_episode(env, 7, lp)
+    hand_after_first = env.unwrapped.data.qpos.copy()   # where the policy's actions took the hand
+    torch.randn(1000)                      # some other work in between
+    run_episode(env, 8, lp)
+    again = run_episode(env, 7, lp)
+    assert first["mean_alpha"] is not None and first == again
+    assert np.array_equal(env.unwrapped.data.qpos, hand_after_first)

@@ -93,6 +93,29 @@ def test_reconstruction_loss_is_eq8_on_hand_computed_example():
     assert reconstruction_loss(p, p_hat).item() == pytest.approx(2.5)
 
 
+def test_recon_subset_predicts_the_sampled_points_and_estimates_eq8_without_bias():
+    torch.manual_seed(0)
+    enc = U3REncoder(recon_points=64).train()
+    points = torch.rand(4, 1300, 3)
+    out = enc(points, with_recon=True)
+    assert out.recon.shape == (4, 64, 3) and out.recon_index.shape == (4, 64)
+    assert all(len(set(row.tolist())) == 64 for row in out.recon_index)  # distinct points per cloud
+    # the head's prediction for the sampled points equals what it predicts for them with all points
+    full = U3REncoder(recon_points=None)
+    full.load_state_dict(enc.state_dict())
+    enc.noise_std = full.noise_std = 0.0
+    torch.manual_seed(1)
+    sub = enc(points, with_recon=True)
+    every = full(points, with_recon=True)
+    picked = every.recon.gather(1, sub.recon_index.unsqueeze(-1).expand(-1, -1, 3))
+    torch.testing.assert_close(sub.recon, picked)
+    # the subset mean of Eq. 8 is an unbiased estimate of the mean over all points
+    err = (points - every.recon).pow(2).sum(-1).detach()                      # (4, 1300)
+    exact = err.mean()
+    draws = torch.stack([err.gather(1, torch.rand(4, 1300).argsort(1)[:, :64]).mean() for _ in range(400)])
+    assert abs(float(draws.mean() - exact)) < 3 * float(draws.std()) / 20 + 1e-6
+
+
 # ---------------------------------------------------------------------------------------------------
 # Bad input
 # ---------------------------------------------------------------------------------------------------

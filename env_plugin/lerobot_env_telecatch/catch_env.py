@@ -14,11 +14,11 @@ from .actions import validate_action
 from .config import CatchConfig, LaunchConfig
 from .objects.base import ObjectModel
 from .point_cloud import CameraConfig, DepthCamera
-from .randomization import (NominalParams, apply_episode_params, noisy_joint_positions, refresh_derived_constants,
+from .randomization import (EpisodeParamWriter, NominalParams, noisy_joint_positions, refresh_derived_constants,
                             sample_episode_params, sample_launch)
 from .rewards import FusedReward, RewardCoefficients, reward_terms
 from .scene import N_BASE, build_scene
-from .success import is_dropped, is_holding, is_success, object_palm_distance, update_hold_streak
+from .success import is_dropped, is_holding, is_success, update_hold_streak
 
 ENV_STATE_NAMES = (
     [f"object_pos_{a}" for a in "xyz"] + [f"object_quat_{a}" for a in "wxyz"]
@@ -28,6 +28,9 @@ ENV_STATE_NAMES = (
 )
 ENV_STATE_DIM = len(ENV_STATE_NAMES)  # 31
 _IDENTITY_QUAT = np.array([1.0, 0.0, 0.0, 0.0])
+_FLOAT64 = np.dtype(np.float64)  # the native float64 descriptor (a singleton)
+_FLOAT32 = np.dtype(np.float32)
+_PARKED = np.array([0.0, 0.0, -5.0])  # the object's position while reset locates the palm
 
 
 def make_config(hand: str = "shadow", object: str = "ball", launch_mode: str | None = None,
@@ -95,13 +98,22 @@ class TelecatchEnv(gym.Env):
         straightforward computations they reproduce exactly (tests/test_env_fast_paths.py)."""
         m, idx = self.model, self.idx
         self._fused_reward = FusedReward(self.coeffs, self.n_actions - N_BASE)
-        self._agent_qpos = np.concatenate([idx.base_qpos, idx.hand_qpos]).astype(np.int64)
+        self._write_episode_params = EpisodeParamWriter(m, self.nominal, idx).apply
+        self._agent_qpos = S.contiguous_index(np.concatenate([idx.base_qpos, idx.hand_qpos]))  # a slice
         self._state_sites = np.concatenate([[idx.palm_site], idx.fingertip_sites]).astype(np.int64)
+        self._state_site_flat = (3 * self._state_sites[:, None] + np.arange(3)).ravel()  # into site_xpos.ravel()
         self._contact_codes = S.contact_codes(m, idx).tolist()
         self._tip_bodies = m.site_bodyid[idx.fingertip_sites].copy()
         self._tip_roots = m.body_rootid[self._tip_bodies].copy()
+        # the tip bodies' cvel rows as one flat take; the subtree centre of mass of their kinematic
+        # tree (one root: the base) as one row
+        self._tip_cvel_flat = (6 * self._tip_bodies[:, None] + np.arange(6)).ravel()
+        self._tip_root = int(self._tip_roots[0]) if len(set(self._tip_roots.tolist())) == 1 else None
+        self._episode_steps = self.cfg.episode_steps
+        self._success_cfg = self.cfg.success
         self._views_of = None  # the MjData the cached views below look into
         # reset: the nominal hand pose and the initial ctrl
+        self._hand_qpos = S.contiguous_index(idx.hand_qpos)
         jr = m.jnt_range[idx.hand_joint_ids]
         self._q_low, self._q_high = jr[:, 0].copy(), jr[:, 1].copy()
         self._q_nominal = 0.5 * (jr[:, 0] + jr[:, 1])
@@ -111,22 +123,30 @@ class TelecatchEnv(gym.Env):
         # to_ctrl's (a + 1) * 0.5 * (high - low) == (a + 1) * (0.5 * (high - low)): halving is exact
         self._ctrl_half_span = 0.5 * (idx.ctrl_high - idx.ctrl_low)
         self._ctrl = np.empty(self.n_actions)
+        self._ones, self._minus_ones = np.ones(self.n_actions), np.full(self.n_actions, -1.0)
         self._substeps = self.cfg.substeps
 
     def _cache_views(self) -> None:
         """numpy views into ``self.data`` (MjData arrays never move; rebuilt if ``data`` is replaced)."""
         d, idx = self.data, self.idx
         oq, od = idx.object_qpos, idx.object_dof
+        self._v_agent_qpos = d.qpos[self._agent_qpos] if isinstance(self._agent_qpos, slice) else None
         self._v_qpos = d.qpos
         self._v_obj_q = d.qpos[oq: oq + 7]
+        self._v_obj_pos = d.qpos[oq: oq + 3]
+        self._v_palm_pos = d.site_xpos[idx.palm_site]
+        self._object_minus_palm = np.empty(3)
         self._v_obj_v = d.qvel[od: od + 3]
         self._v_obj_w = d.qvel[od + 3: od + 6]
         self._v_obj_rot = d.xmat[idx.object_body].reshape(3, 3)
-        self._v_site_xpos = d.site_xpos
+        self._v_site_xpos_flat = _flat_view(d.site_xpos)
         self._v_cvel = d.cvel
+        self._v_cvel_flat = _flat_view(d.cvel)
         self._v_com = d.subtree_com
+        self._v_tip_com = None if self._tip_root is None else d.subtree_com[self._tip_root]
         self._v_force = d.actuator_force[N_BASE:]
         self._v_vel = d.actuator_velocity[N_BASE:]
+        self._v_ctrl = d.ctrl
         self._views_of = d
 
     @property
@@ -162,13 +182,13 @@ class TelecatchEnv(gym.Env):
         self._reset_state()
         m, d, idx = self.model, self.data, self.idx
         self.episode_params = sample_episode_params(rng, self.cfg.randomization)
-        apply_episode_params(m, self.nominal, idx, self.episode_params)
+        self._write_episode_params(self.episode_params)
         refresh_derived_constants(m, d)
         mujoco.mj_resetData(m, d)
         d.ctrl[:] = self._ctrl0  # mid-range fingers, base at zero
         noise = self.cfg.randomization.joint_position_noise if self.cfg.randomization.enabled else 0.0
-        d.qpos[idx.hand_qpos] = noisy_joint_positions(rng, self._q_nominal, self._q_low, self._q_high, noise)
-        d.qpos[idx.object_qpos: idx.object_qpos + 3] = [0.0, 0.0, -5.0]  # parked while the palm is located
+        d.qpos[self._hand_qpos] = noisy_joint_positions(rng, self._q_nominal, self._q_low, self._q_high, noise)
+        d.qpos[idx.object_qpos: idx.object_qpos + 3] = _PARKED  # out of the way while the palm is located
         mujoco.mj_kinematics(m, d)  # positions only (a full mj_forward here would be overwritten below)
         launch_cfg = self.cfg.launch if not (options and "launch" in options) else options["launch"]
         launch = sample_launch(rng, S.palm_pos(d, idx), launch_cfg)
@@ -182,7 +202,7 @@ class TelecatchEnv(gym.Env):
         """Set the object's free joint (world-frame velocities) and recompute derived quantities."""
         m, d, idx = self.model, self.data, self.idx
         d.qpos[idx.object_qpos: idx.object_qpos + 3] = pos
-        d.qpos[idx.object_qpos + 3: idx.object_qpos + 7] = np.asarray(quat) / np.linalg.norm(quat)
+        d.qpos[idx.object_qpos + 3: idx.object_qpos + 7] = _normalized(quat)
         d.qvel[idx.object_dof: idx.object_dof + 3] = lin_vel
         mujoco.mj_kinematics(m, d)  # the object's orientation; everything else follows below
         rot = d.xmat[idx.object_body].reshape(3, 3)
@@ -193,25 +213,51 @@ class TelecatchEnv(gym.Env):
         # The same numbers as the straightforward code (``validate_action``, ``to_ctrl``,
         # ``sim_state.contacts``, ``_observation_reference``, ``_reward_terms`` + ``total_reward``),
         # with few numpy calls: tests/test_env_fast_paths.py checks each one.
-        n = self.n_actions
-        if type(action) is np.ndarray and action.shape == (n,) and action.dtype.kind == "f":
-            a = action if action.dtype == np.float64 else action.astype(np.float64)
-            if not math.isfinite(np.add.reduce(a)):  # a finite sum has no NaN/inf in it
-                a = validate_action(action, n)          # raises, naming the bad entries
-        else:
-            a = validate_action(action, n)
-        m, d = self.model, self.data
+        a = self._checked_action(action)
+        d = self.data
         if self._views_of is not d:
             self._cache_views()
-        c = self._ctrl  # to_ctrl: low + (clip(a, -1, 1) + 1) * 0.5 * (high - low)
-        np.maximum(a, -1.0, out=c)
-        np.minimum(c, 1.0, out=c)
-        c += 1.0
-        c *= self._ctrl_half_span
-        np.add(c, self._ctrl_low, out=d.ctrl)
-        mujoco.mj_step(m, d, self._substeps)
+        self._set_ctrl(a)
+        mujoco.mj_step(self.model, d, self._substeps)
         self.step_count += 1
-        # hand-object contacts and object-floor contact (sim_state.contacts)
+        n_contacts, on_floor = self._object_contacts()
+        state = self._read_state()
+        st = state.tolist()
+        succ = self._success_cfg
+        dropped_now = not self.dropped and is_dropped(st[2], self.palm_z0, on_floor, succ)
+        self.dropped = self.dropped or dropped_now
+        distance = self._object_palm_distance()
+        holding = is_holding(n_contacts, distance, succ)
+        self.hold_streak = update_hold_streak(self.hold_streak, holding)
+        reward, weighted = self._step_reward(st, a, dropped_now)
+        terminated = self.dropped
+        truncated = self.step_count >= self._episode_steps and not terminated
+        info = self._info(n_contacts=n_contacts, holding=holding, distance=distance)
+        info["reward_terms"] = weighted
+        return self._observation(state), reward, terminated, truncated, info
+
+    def _checked_action(self, action) -> np.ndarray:
+        """``validate_action(action)``, without its numpy calls for a finite float array of the right shape."""
+        n = self.n_actions
+        if type(action) is np.ndarray and action.shape == (n,) and action.dtype.kind == "f":
+            a = action if action.dtype is _FLOAT64 else action.astype(np.float64)
+            if math.isfinite(a.dot(a)):  # a finite sum of squares has no NaN/inf in it
+                return a
+        return validate_action(action, n)  # converts, or raises naming the bad entries
+
+    def _set_ctrl(self, a: np.ndarray) -> None:
+        """``d.ctrl = to_ctrl(a)``: low + (clip(a, -1, 1) + 1) * 0.5 * (high - low). The constants
+        are arrays: numpy handles array operands faster than Python scalars."""
+        c, ones = self._ctrl, self._ones
+        np.maximum(a, self._minus_ones, c)
+        np.minimum(c, ones, c)
+        np.add(c, ones, c)
+        np.multiply(c, self._ctrl_half_span, c)
+        np.add(c, self._ctrl_low, self._v_ctrl)
+
+    def _object_contacts(self) -> tuple[int, bool]:
+        """``sim_state.contacts``: (hand-object contacts, whether the object touches the floor)."""
+        d = self.data
         n_contacts, on_floor = 0, False
         if d.ncon:
             codes = self._contact_codes
@@ -221,26 +267,21 @@ class TelecatchEnv(gym.Env):
                     n_contacts += 1
                 elif k == 9:  # S.CODE_OBJECT + S.CODE_FLOOR
                     on_floor = True
-        state = self._read_state()
-        st = state.tolist()
-        succ = self.cfg.success
-        dropped_now = not self.dropped and is_dropped(st[2], self.palm_z0, on_floor, succ)
-        self.dropped = self.dropped or dropped_now
-        x = state[0:3] - state[13:16]
-        distance = math.sqrt(x.dot(x))  # object_palm_distance(obj, palm): np.linalg.norm(x) is sqrt(x . x)
-        holding = is_holding(n_contacts, distance, succ)
-        self.hold_streak = update_hold_streak(self.hold_streak, holding)
-        tips = [st[16:19], st[19:22], st[22:25], st[25:28], st[28:31]]
+        return n_contacts, on_floor
+
+    def _step_reward(self, st: list, a: np.ndarray, dropped_now: bool) -> tuple[float, dict]:
+        """(reward, weighted terms) of ``_reward_terms`` + ``total_reward``; ``st`` = the state as a list."""
+        target = self.target_quat.tolist()
+        tips = st[16:31]
+        if self._v_tip_com is not None:  # every fingertip in one kinematic tree (always, with the base)
+            return self._fused_reward.from_tip_rows(
+                st[13:16], st[0:3], st[3:7], target, tips, self._v_cvel_flat.take(self._tip_cvel_flat).tolist(),
+                self._v_tip_com.tolist(), a[N_BASE:], self._v_force, self._v_vel, dropped_now)
+        tips = [tips[i: i + 3] for i in range(0, len(tips), 3)]
         tip_lin, tip_ang = S.site_vel_from_com(self._v_cvel.take(self._tip_bodies, axis=0).tolist(),
                                                self._v_com.take(self._tip_roots, axis=0).tolist(), tips)
-        reward, weighted = self._fused_reward.from_lists(
-            st[13:16], st[0:3], st[3:7], self.target_quat.tolist(), tips, tip_lin, tip_ang, a[N_BASE:],
-            self._v_force, self._v_vel, dropped_now)
-        terminated = self.dropped
-        done = self.step_count >= self.cfg.episode_steps
-        info = self._info(n_contacts=n_contacts, holding=holding, distance=distance)
-        info["reward_terms"] = weighted
-        return self._observation(state), reward, terminated, done and not terminated, info
+        return self._fused_reward.from_lists(st[13:16], st[0:3], st[3:7], target, tips, tip_lin, tip_ang,
+                                             a[N_BASE:], self._v_force, self._v_vel, dropped_now)
 
     def _reward_terms(self, action: np.ndarray, dropped_now: bool) -> dict:
         """The unweighted Eq. 3 terms of the current state by the pure functions (the reference that
@@ -259,16 +300,21 @@ class TelecatchEnv(gym.Env):
         if self._views_of is not self.data:
             self._cache_views()
         ang = self._v_obj_rot @ self._v_obj_w  # as sim_state.object_ang_vel
-        sites = self._v_site_xpos.take(self._state_sites, axis=0).reshape(-1)
+        sites = self._v_site_xpos_flat.take(self._state_site_flat)
         return np.concatenate((self._v_obj_q, self._v_obj_v, ang, sites))
+
+    def _object_palm_distance(self) -> float:
+        """``object_palm_distance(object_pos, palm_pos)``: np.linalg.norm of a vector is sqrt(x . x)."""
+        if self._views_of is not self.data:
+            self._cache_views()
+        x = np.subtract(self._v_obj_pos, self._v_palm_pos, self._object_minus_palm)
+        return math.sqrt(x.dot(x))
 
     def _observation(self, state: np.ndarray | None = None) -> dict:
         if state is None:
             state = self._read_state()
-        obs = {
-            "agent_pos": self._v_qpos.take(self._agent_qpos).astype(np.float32),
-            "environment_state": state.astype(np.float32),
-        }
+        agent = self._v_agent_qpos if self._v_agent_qpos is not None else self._v_qpos.take(self._agent_qpos)
+        obs = {"agent_pos": agent.astype(_FLOAT32), "environment_state": state.astype(_FLOAT32)}
         if self.camera is not None:
             if self._cloud_rng is None:  # observed before the first reset
                 self._cloud_rng, self._cloud_parent = _spawn(self.np_random), self.np_random
@@ -287,13 +333,12 @@ class TelecatchEnv(gym.Env):
         return self._read_state()
 
     def _info(self, n_contacts: int, holding: bool, distance: float | None = None) -> dict:
-        done = self.step_count >= self.cfg.episode_steps
+        done = self.step_count >= self._episode_steps
         if distance is None:
-            d, idx = self.data, self.idx
-            distance = object_palm_distance(S.object_pos(d, idx), S.palm_pos(d, idx))
+            distance = self._object_palm_distance()
         return {
-            "is_success": is_success(self.hold_streak, self.dropped, self.step_count, self.cfg.episode_steps,
-                                     self.cfg.success) if done else False,
+            "is_success": is_success(self.hold_streak, self.dropped, self.step_count, self._episode_steps,
+                                     self._success_cfg) if done else False,
             "dropped": self.dropped,
             "object_palm_distance": distance,
             "n_hand_contacts": n_contacts,
@@ -316,6 +361,22 @@ class TelecatchEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _flat_view(a: np.ndarray) -> np.ndarray:
+    """``a`` as a 1-D view into the same memory (a copy would go stale)."""
+    flat = a.reshape(-1)
+    if not np.shares_memory(flat, a):
+        raise RuntimeError("expected a contiguous MjData array")
+    return flat
+
+
+def _normalized(quat) -> np.ndarray:
+    """``np.asarray(quat) / np.linalg.norm(quat)``; for float64 the norm's own sqrt(q . q)."""
+    q = np.asarray(quat)
+    if q.dtype != np.float64:
+        return q / np.linalg.norm(q)
+    return q / math.sqrt(q.dot(q))
 
 
 def _spawn(rng: np.random.Generator) -> np.random.Generator:

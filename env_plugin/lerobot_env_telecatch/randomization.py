@@ -1,6 +1,7 @@
 """Per-episode domain randomisation and launch sampling: pure functions of a numpy Generator."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -8,6 +9,7 @@ import numpy as np
 
 from .config import LaunchConfig, RandomizationConfig
 from .scene import SceneIndex
+from .sim_state import contiguous_index
 
 GRAVITY = 9.81
 LANDING_CLEARANCE = 0.04  # the launch aims the object's centre at this height above the palm (m)
@@ -24,7 +26,7 @@ class Launch:
 
 def random_quat(rng: np.random.Generator) -> np.ndarray:
     """Uniformly distributed unit quaternion (Shoemake)."""
-    u1, u2, u3 = rng.random(3)
+    u1, u2, u3 = rng.random(3).tolist()  # Python floats: the same arithmetic, cheaper than numpy scalars
     a, b = np.sqrt(1 - u1), np.sqrt(u1)
     q = np.array([a * np.sin(2 * np.pi * u2), a * np.cos(2 * np.pi * u2),
                   b * np.sin(2 * np.pi * u3), b * np.cos(2 * np.pi * u3)])
@@ -32,30 +34,33 @@ def random_quat(rng: np.random.Generator) -> np.ndarray:
 
 
 def sample_launch(rng: np.random.Generator, palm_pos: np.ndarray, cfg: LaunchConfig) -> Launch:
-    """Sample a launch whose ballistic landing point lies in an annulus around the palm."""
+    """Sample a launch whose ballistic landing point lies in an annulus around the palm.
+
+    The 3-vectors are worked out as Python floats (the same float operations as numpy's, fewer calls);
+    the draws come in a fixed order: radius, angle, height, direction and speed, position noise, spin,
+    orientation."""
+    px, py, pz = np.asarray(palm_pos, dtype=float).tolist()
     radius = rng.uniform(*cfg.landing_radius)
     angle = rng.uniform(0, 2 * np.pi)
-    landing = palm_pos + np.array([radius * np.cos(angle), radius * np.sin(angle), LANDING_CLEARANCE])
+    landing = [px + radius * np.cos(angle), py + radius * np.sin(angle), pz + LANDING_CLEARANCE]
     height = rng.uniform(*cfg.height)
-    fall_time = np.sqrt(2 * max(height - LANDING_CLEARANCE, 1e-3) / GRAVITY)
+    fall_time = math.sqrt(2 * max(height - LANDING_CLEARANCE, 1e-3) / GRAVITY)
     if cfg.mode == "drop":
-        direction = np.zeros(2)
+        direction = (0.0, 0.0)
         speed = 0.0
     elif cfg.mode == "throw_x":
-        direction = np.array([rng.choice([-1.0, 1.0]), 0.0])
+        direction = (rng.choice([-1.0, 1.0]), 0.0)
         speed = rng.uniform(*cfg.speed)
     else:
         theta = rng.uniform(0, 2 * np.pi)
-        direction = np.array([np.cos(theta), np.sin(theta)])
+        direction = (np.cos(theta), np.sin(theta))
         speed = rng.uniform(*cfg.speed)
-    horizontal_vel = speed * direction
-    start = landing.copy()
-    start[:2] -= horizontal_vel * fall_time
-    start[2] = palm_pos[2] + height
-    start += rng.uniform(-cfg.position_noise, cfg.position_noise, size=3)
-    lin_vel = np.array([horizontal_vel[0], horizontal_vel[1], 0.0])
+    vx, vy = speed * direction[0], speed * direction[1]  # horizontal launch velocity
+    noise = rng.uniform(-cfg.position_noise, cfg.position_noise, size=3).tolist()
+    start = [landing[0] - vx * fall_time + noise[0], landing[1] - vy * fall_time + noise[1], pz + height + noise[2]]
     ang_vel = rng.uniform(-cfg.spin, cfg.spin, size=3)
-    return Launch(pos=start, quat=random_quat(rng), lin_vel=lin_vel, ang_vel=ang_vel, landing=landing)
+    return Launch(pos=np.array(start, dtype=float), quat=random_quat(rng), lin_vel=np.array([vx, vy, 0.0], dtype=float),
+                  ang_vel=ang_vel, landing=np.array(landing, dtype=float))
 
 
 @dataclass
@@ -100,36 +105,53 @@ def sample_episode_params(rng: np.random.Generator, cfg: RandomizationConfig) ->
 
 def apply_episode_params(model: mujoco.MjModel, nominal: NominalParams, idx: SceneIndex, p: EpisodeParams) -> None:
     """Write the randomised physical parameters into ``model`` (always from the nominal copy)."""
-    model.body_mass[:] = nominal.body_mass
-    model.body_inertia[:] = nominal.body_inertia
-    model.geom_friction[:] = nominal.geom_friction
-    model.geom_size[:] = nominal.geom_size
-    model.geom_pos[:] = nominal.geom_pos
-    model.geom_rbound[:] = nominal.geom_rbound
-    model.geom_aabb[:] = nominal.geom_aabb
-    model.body_ipos[:] = nominal.body_ipos
-    s = p.object_scale
-    b = idx.object_body
-    bvh = slice(model.body_bvhadr[b], model.body_bvhadr[b] + model.body_bvhnum[b])
-    model.bvh_aabb[bvh] = nominal.bvh_aabb[bvh]  # only the object's boxes are ever rescaled
-    og = idx.object_geoms
-    primitive = og[model.geom_type[og] != mujoco.mjtGeom.mjGEOM_MESH]
-    if len(primitive) == len(og):  # meshes cannot be rescaled in place: keep their nominal size
-        model.geom_size[og] *= s
-        model.geom_pos[og] *= s
-        model.geom_rbound[og] *= s
-        model.geom_aabb[og] *= s
-        model.body_ipos[b] *= s
-        model.bvh_aabb[bvh] *= s  # the collision pre-filter's boxes must grow with the object
-    else:
-        s = 1.0
-    model.body_mass[b] *= p.object_mass_scale * s ** 3
-    model.body_inertia[b] *= p.object_mass_scale * s ** 5
-    hand = idx.hand_bodies
-    model.body_mass[hand] *= p.hand_mass_scale
-    model.body_inertia[hand] *= p.hand_mass_scale
-    touched = np.concatenate([og, np.flatnonzero(idx.hand_geom_mask)])
-    model.geom_friction[touched, 0] *= p.friction_scale
+    EpisodeParamWriter(model, nominal, idx).apply(p)
+
+
+class EpisodeParamWriter:
+    """``apply_episode_params`` for one model, with its arrays and the randomised rows looked up once
+    (a model's arrays never move), for the env's reset. Every randomised field is first restored
+    from the nominal copy, then its object / hand rows are rescaled."""
+
+    RESTORED = ("body_mass", "body_inertia", "geom_friction", "geom_size", "geom_pos", "geom_rbound", "geom_aabb",
+                "body_ipos")
+    OBJECT_GEOM_FIELDS = ("geom_size", "geom_pos", "geom_rbound", "geom_aabb")  # rescaled with the object
+
+    def __init__(self, model: mujoco.MjModel, nominal: NominalParams, idx: SceneIndex):
+        self._restore = [(getattr(model, f), getattr(nominal, f)) for f in self.RESTORED]  # (model view, nominal)
+        b = idx.object_body
+        bvh = slice(int(model.body_bvhadr[b]), int(model.body_bvhadr[b] + model.body_bvhnum[b]))
+        self._object_bvh, self._object_bvh_nominal = model.bvh_aabb[bvh], nominal.bvh_aabb[bvh]  # views
+        og = idx.object_geoms
+        # meshes cannot be rescaled in place: an object with one keeps its nominal size
+        self._rescalable = bool(np.all(model.geom_type[og] != mujoco.mjtGeom.mjGEOM_MESH))
+        object_rows = contiguous_index(og)
+        self._object_geom_rows = [(getattr(model, f), object_rows) for f in self.OBJECT_GEOM_FIELDS]
+        self._object_body = b
+        self._body_mass, self._body_inertia, self._body_ipos = model.body_mass, model.body_inertia, model.body_ipos
+        self._hand_bodies = contiguous_index(idx.hand_bodies)
+        self._sliding_friction = model.geom_friction[:, 0]  # a view
+        self._touched_geoms = np.concatenate([og, np.flatnonzero(idx.hand_geom_mask)])  # object + hand
+
+    def apply(self, p: EpisodeParams) -> None:
+        for field, nominal in self._restore:
+            field[:] = nominal
+        self._object_bvh[:] = self._object_bvh_nominal  # only the object's boxes are ever rescaled
+        b = self._object_body
+        s = p.object_scale
+        if self._rescalable:
+            for field, rows in self._object_geom_rows:
+                field[rows] *= s
+            self._body_ipos[b] *= s
+            self._object_bvh *= s  # the collision pre-filter's boxes must grow with the object
+        else:
+            s = 1.0
+        self._body_mass[b] *= p.object_mass_scale * s ** 3
+        self._body_inertia[b] *= p.object_mass_scale * s ** 5
+        hand = self._hand_bodies
+        self._body_mass[hand] *= p.hand_mass_scale
+        self._body_inertia[hand] *= p.hand_mass_scale
+        self._sliding_friction[self._touched_geoms] *= p.friction_scale
 
 
 def refresh_derived_constants(model: mujoco.MjModel, data: mujoco.MjData) -> None:

@@ -129,7 +129,12 @@ class FusedReward:
         c = coeffs.as_dict()
         self.names = tuple(REWARD_SIGNS)
         self.weights = tuple(REWARD_SIGNS[k] * c[k] for k in self.names)  # as weighted_terms multiplies
-        self._act = None if n_actions is None else np.empty((3, n_actions))  # a^2, tau^2, |tau qdot|
+        self._size_buffers(0 if n_actions is None else n_actions)
+
+    def _size_buffers(self, n_actions: int) -> None:
+        self._n_act = n_actions
+        self._act = np.empty((3, n_actions))  # rows: a^2, tau^2, |tau qdot|
+        self._sq_action, self._sq_torque, self._power = self._act  # views of the rows
 
     def __call__(self, *, palm_pos, object_pos, object_quat, target_quat, fingertip_pos, fingertip_lin_vel,
                  fingertip_ang_vel, action, torque, joint_vel, dropped_this_step) -> tuple[float, dict[str, float]]:
@@ -145,34 +150,65 @@ class FusedReward:
                    dropped_this_step) -> tuple[float, dict[str, float]]:
         """``__call__`` with positional arguments: the small vectors as lists of floats (tips, lin,
         ang: one [x, y, z] per fingertip), action, torque and joint_vel as float64 numpy arrays."""
+        sqrt = math.sqrt
         o0, o1, o2 = obj
-        p0, p1, p2 = palm
-        x, y, z = p0 - o0, p1 - o1, p2 - o2
-        dist = -math.sqrt(x * x + y * y + z * z)
-        q0, q1, q2, q3 = quat
-        t0, t1, t2, t3 = target
-        a0, a1, a2, a3 = q0 - t0, q1 - t1, q2 - t2, q3 - t3
-        b0, b1, b2, b3 = q0 + t0, q1 + t1, q2 + t2, q3 + t3
-        qn0 = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2 + a3 * a3)
-        qn1 = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2 + b3 * b3)
-        rot = -(qn0 if (qn0 < qn1 or qn0 != qn0) else qn1)  # np.minimum, NaN included
         # sums of norms (>= 0): starting from 0.0 instead of the first element changes nothing
         s_tip = s_lin = s_ang = 0.0
         for (x, y, z), (u, v, w), (e, f, g) in zip(tips, lin, ang):
             x, y, z = x - o0, y - o1, z - o2
-            s_tip += math.sqrt(x * x + y * y + z * z)
-            s_lin += math.sqrt(u * u + v * v + w * w)
-            s_ang += math.sqrt(e * e + f * f + g * g)
-        m = len(tips)
-        act = self._act
-        if act is None or act.shape[1] != len(action):
-            act = self._act = np.empty((3, len(action)))
-        np.multiply(action, action, out=act[0])
-        np.multiply(torque, torque, out=act[1])
-        np.multiply(torque, joint_vel, out=act[2])
-        np.abs(act[2], out=act[2])
-        sq_act, sq_torque, power = np.add.reduce(act, axis=-1).tolist()
-        terms = (dist, rot, -(s_tip / m), s_lin / m, s_ang / m, sq_act, sq_torque, power,
+            s_tip += sqrt(x * x + y * y + z * z)
+            s_lin += sqrt(u * u + v * v + w * w)
+            s_ang += sqrt(e * e + f * f + g * g)
+        return self._combine(palm, obj, quat, target, s_tip, s_lin, s_ang, len(tips), action, torque, joint_vel,
+                             dropped_this_step)
+
+    def from_tip_rows(self, palm, obj, quat, target, tips, cvel, com, action, torque, joint_vel,
+                      dropped_this_step) -> tuple[float, dict[str, float]]:
+        """``from_lists`` with the fingertip velocities computed on the way, as
+        ``sim_state.site_vel_from_com`` computes them (the same float operations): ``tips`` = the
+        fingertip site positions as one flat list (x, y, z per tip), ``cvel`` = their bodies' ``cvel``
+        rows as one flat list (6 per tip), ``com`` = [x, y, z], the subtree centre of mass of their
+        common kinematic tree."""
+        sqrt = math.sqrt
+        o0, o1, o2 = obj
+        c0, c1, c2 = com
+        s_tip = s_lin = s_ang = 0.0
+        n_tips = 0
+        for (p0, p1, p2), (w0, w1, w2, v0, v1, v2) in zip(zip(*[iter(tips)] * 3), zip(*[iter(cvel)] * 6)):
+            d0, d1, d2 = p0 - c0, p1 - c1, p2 - c2  # v_site = v_com - (p_site - p_com) x w
+            u, v, w = v0 - (d1 * w2 - d2 * w1), v1 - (d2 * w0 - d0 * w2), v2 - (d0 * w1 - d1 * w0)
+            x, y, z = p0 - o0, p1 - o1, p2 - o2
+            s_tip += sqrt(x * x + y * y + z * z)
+            s_lin += sqrt(u * u + v * v + w * w)
+            s_ang += sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+            n_tips += 1
+        return self._combine(palm, obj, quat, target, s_tip, s_lin, s_ang, n_tips, action, torque, joint_vel,
+                             dropped_this_step)
+
+    def _combine(self, palm, obj, quat, target, s_tip, s_lin, s_ang, n_tips, action, torque, joint_vel,
+                 dropped_this_step) -> tuple[float, dict[str, float]]:
+        """The terms from the palm, object and fingertip sums, weighted and added up."""
+        sqrt = math.sqrt
+        o0, o1, o2 = obj
+        p0, p1, p2 = palm
+        x, y, z = p0 - o0, p1 - o1, p2 - o2
+        dist = -sqrt(x * x + y * y + z * z)
+        q0, q1, q2, q3 = quat
+        t0, t1, t2, t3 = target
+        a0, a1, a2, a3 = q0 - t0, q1 - t1, q2 - t2, q3 - t3
+        b0, b1, b2, b3 = q0 + t0, q1 + t1, q2 + t2, q3 + t3
+        qn0 = sqrt(a0 * a0 + a1 * a1 + a2 * a2 + a3 * a3)
+        qn1 = sqrt(b0 * b0 + b1 * b1 + b2 * b2 + b3 * b3)
+        rot = -(qn0 if (qn0 < qn1 or qn0 != qn0) else qn1)  # np.minimum, NaN included
+        if len(action) != self._n_act:
+            self._size_buffers(len(action))
+        multiply = np.multiply
+        multiply(action, action, self._sq_action)
+        multiply(torque, torque, self._sq_torque)
+        multiply(torque, joint_vel, self._power)
+        np.abs(self._power, self._power)
+        sq_act, sq_torque, power = np.add.reduce(self._act, -1).tolist()
+        terms = (dist, rot, -(s_tip / n_tips), s_lin / n_tips, s_ang / n_tips, sq_act, sq_torque, power,
                  DROP_PENALTY if dropped_this_step else 0.0)
         weighted = {}
         total = 0

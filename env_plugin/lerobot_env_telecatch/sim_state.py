@@ -122,3 +122,12 @@ def contacts_fast(data: mujoco.MjData, codes: np.ndarray) -> tuple[int, bool]:
         return 0, False
     counts = np.bincount(codes[data.contact.geom].sum(axis=1), minlength=10)
     return int(counts[CODE_OBJECT + CODE_HAND]), bool(counts[CODE_OBJECT + CODE_FLOOR])
+
+
+def contiguous_index(ids) -> slice | np.ndarray:
+    """Index for entries ``ids`` of an array: a slice when they are consecutive (indexing gives a view,
+    and a cached view costs nothing per use), else the ids (fancy indexing, a copy)."""
+    ids = np.asarray(ids, dtype=np.int64)
+    if len(ids) and np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))):
+        return slice(int(ids[0]), int(ids[0]) + len(ids))
+    return ids

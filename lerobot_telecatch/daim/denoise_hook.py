@@ -286,8 +286,8 @@ class DAIMHandle:
     def _flush_on_validity_change(self, batch: dict) -> None:
         """A reference that appears or vanishes invalidates the queued chunk (fallback within one tick)."""
         queues = getattr(self.policy, "_queues", None)
-        if not queues or ACTION_KEY not in queues or len(queues[ACTION_KEY]) == 0:
-            return
+        if self.cfg.mixer == "none" or not queues or ACTION_KEY not in queues or len(queues[ACTION_KEY]) == 0:
+            return  # the policy alone ignores the reference: its chunks stay valid whatever the glove does
         now = _batch_validity(batch)
         if self.last_valid is None:
             was = None

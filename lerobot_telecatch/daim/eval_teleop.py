@@ -2,6 +2,9 @@
 operator (paper Tables 1, 3, 4 and the beta sweep), from any LeRobot diffusion-family checkpoint.
 
 Methods evaluated per object x ``trials`` seeded episodes (the same env seeds for every method):
+  ``Still hand``           baseline: zero action (base at rest, fingers half-curled);
+  ``Fixed-time grasp``     baseline: open hand, closes at a fixed step (picked per object on
+                           calibration seeds disjoint from the evaluation seeds);
   ``tele_pure``            the operator drives (its retargeted glove action is executed);
   ``policy:<name>``        the checkpoint alone (mixer ``none``);
   ``<mixer>:<name>``       the checkpoint with the operator's reference mixed in by ``<mixer>``
@@ -40,12 +43,18 @@ class EvalTeleopConfig:
     mixers: list[str] = field(default_factory=lambda: ["daim"])
     include_tele_pure: bool = True
     include_policy_only: bool = True
+    include_baselines: bool = True         # still hand + fixed-time grasp rows (a table means something
+                                           # only if doing nothing fails)
     beta_v_sweep: list[float] = field(default_factory=list)  # e.g. [1, 10, 20] (paper)
     beta_w_sweep: list[float] = field(default_factory=list)  # e.g. [0.05, 0.1, 0.15]
-    n_action_steps: int | None = None      # override the checkpoint's (small = reacts to the glove sooner)
+    # actions executed per chunk: 1 = re-plan every tick (the policy and the glove reference are both
+    # fresh at every step); None = the checkpoint's (8). With 8, Tele-Catch(DP-U3R) fell from 69% to
+    # 31% on the novice table (BENCHMARKS.md, session 2).
+    n_action_steps: int | None = 1
     device: str = "cpu"
     out: str = "outputs/eval_teleop"
     plot: bool = True
+    progress: bool = True
 
 
 def resolve_objects(objects: list[str]) -> list[str]:
@@ -102,12 +111,19 @@ def policy_step(lp: LoadedPolicy, obs: dict) -> np.ndarray:
 @dataclass
 class Method:
     label: str
-    policy: str | None              # None = tele_pure
+    policy: str | None              # None = tele_pure (or a baseline)
     daim: DAIMConfig | None = None
+    baseline: str | None = None     # "still_hand" | "fixed_time_grasp"
+
+
+BASELINE_LABELS = {"still_hand": "Still hand", "fixed_time_grasp": "Fixed-time grasp"}
 
 
 def build_methods(cfg: EvalTeleopConfig) -> list[Method]:
-    methods = [Method("Tele-Pure", None)] if cfg.include_tele_pure else []
+    methods = ([Method(label, None, baseline=key) for key, label in BASELINE_LABELS.items()]
+               if cfg.include_baselines else [])
+    if cfg.include_tele_pure:
+        methods.append(Method("Tele-Pure", None))
     for name in cfg.policies:
         if cfg.include_policy_only:
             methods.append(Method(f"policy:{name}", name, DAIMConfig(mixer="none")))
@@ -121,28 +137,62 @@ def build_methods(cfg: EvalTeleopConfig) -> list[Method]:
     return methods
 
 
-def make_env(cfg: EvalTeleopConfig, obj: str, drives: bool, point_cloud: bool):
+def make_env(cfg: EvalTeleopConfig, obj: str, drives: bool, point_cloud: bool, render: bool = False):
     from lerobot_env_telecatch.operator_wrapper import make_teleop_env
 
     return make_teleop_env(operator=cfg.operator, operator_seed=cfg.operator_seed, operator_drives=drives,
                            hand=cfg.hand, object=obj, launch_mode=cfg.launch_mode,
-                           episode_steps=cfg.episode_length, point_cloud=point_cloud, render_mode=None)
+                           episode_steps=cfg.episode_length, point_cloud=point_cloud,
+                           render_mode="rgb_array" if render else None)
 
 
-def run_episode(env, seed: int, lp: LoadedPolicy | None) -> dict:
+def episode_seed(cfg: EvalTeleopConfig, object_index: int, trial: int) -> int:
+    return cfg.seed + 1000 * object_index + trial
+
+
+def baseline_policy(key: str, env):
+    """A ``policy(env, obs, step)`` of ``lerobot_telecatch.baselines`` for one object's env."""
+    from lerobot_telecatch import baselines
+
+    if key == "still_hand":
+        return baselines.still_cup
+    if key == "fixed_time_grasp":
+        return baselines.fixed_time_grasp(baselines.calibrate_close_step(env.unwrapped))
+    raise ValueError(f"unknown baseline {key!r}; expected one of {sorted(BASELINE_LABELS)}")
+
+
+def run_episode(env, seed: int, lp: LoadedPolicy | None, baseline=None, record: bool = False) -> dict:
+    """One seeded episode. Driver: ``lp`` (policy, with whatever mixer is attached), else ``baseline``
+    (``policy(env, obs, step)``), else the env's operator (``operator_drives``; the zero action is
+    replaced by the operator's reference). ``record``: the rendered frames under ``frames``."""
+    import torch
+
     obs, _ = env.reset(seed=seed)
     if lp is not None:
         lp.policy.reset()
-    alphas, info, done = [], {}, False
+        torch.manual_seed(seed)  # the diffusion prior noise: the same episode gives the same actions in any run
+    alphas, info, done, step = [], {}, False, 0
+    frames = [env.render()] if record else []
     while not done:
-        action = np.zeros(env.unwrapped.n_actions) if lp is None else policy_step(lp, obs)
+        if lp is not None:
+            action = policy_step(lp, obs)
+        elif baseline is not None:
+            action = baseline(env.unwrapped, obs, step)
+        else:
+            action = np.zeros(env.unwrapped.n_actions)
         obs, _, terminated, truncated, info = env.step(action)
+        step += 1
         handle = getattr(lp.policy, "_daim_handle", None) if lp is not None else None
         if handle is not None and handle.last_alpha is not None:
             alphas.append(float(handle.last_alpha[0]))
+        if record:
+            frames.append(env.render())
         done = terminated or truncated
-    return {"success": bool(info.get("is_success", False)), "dropped": bool(info.get("dropped", False)),
-            "mean_alpha": float(np.mean(alphas)) if alphas else None}
+    out = {"success": bool(info.get("is_success", False)), "dropped": bool(info.get("dropped", False)),
+           "mean_alpha": float(np.mean(alphas)) if alphas else None}
+    if record:
+        out["frames"] = frames
+    return out
 
 
 def evaluate(cfg: EvalTeleopConfig) -> dict:
@@ -150,18 +200,28 @@ def evaluate(cfg: EvalTeleopConfig) -> dict:
 
     from .denoise_hook import attach_daim
 
+    from tqdm import tqdm
+
     objects = resolve_objects(cfg.objects)
     loaded = {n: load_policy(n, p, cfg.device, cfg.n_action_steps) for n, p in cfg.policies.items()}
     results: dict = {"config": {k: v for k, v in vars(cfg).items()}, "methods": {}}
-    for method in build_methods(cfg):
+    methods = build_methods(cfg)
+    bar = tqdm(total=len(methods) * len(objects) * cfg.trials, desc="eval-teleop", disable=not cfg.progress)
+    for method in methods:
         lp = loaded.get(method.policy) if method.policy else None
         if lp is not None:
             attach_daim(lp.policy, method.daim, preprocessor=lp.preprocessor)
         per_obj = {}
         t0 = time.perf_counter()
+        bar.set_postfix_str(method.label)
         for oi, obj in enumerate(objects):
-            env = make_env(cfg, obj, drives=lp is None, point_cloud=bool(lp and lp.needs_point_cloud))
-            outcomes = [run_episode(env, cfg.seed + 1000 * oi + k, lp) for k in range(cfg.trials)]
+            drives = lp is None and method.baseline is None
+            env = make_env(cfg, obj, drives=drives, point_cloud=bool(lp and lp.needs_point_cloud))
+            baseline = baseline_policy(method.baseline, env) if method.baseline else None
+            outcomes = []
+            for k in range(cfg.trials):
+                outcomes.append(run_episode(env, episode_seed(cfg, oi, k), lp, baseline))
+                bar.update()
             env.close()
             wins = sum(o["success"] for o in outcomes)
             per_obj[obj] = Rate(wins, len(outcomes)).as_dict()
@@ -169,6 +229,7 @@ def evaluate(cfg: EvalTeleopConfig) -> dict:
         results["methods"][method.label] = {"objects": per_obj, "mean": total.as_dict(),
                                             "seconds": round(time.perf_counter() - t0, 1)}
         _log.info("%s: %s", method.label, total.fmt())
+    bar.close()
     return results
 
 

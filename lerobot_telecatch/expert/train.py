@@ -22,6 +22,8 @@ from lerobot_env_telecatch.config import headless_config
 from lerobot_env_telecatch.objects import TRAIN_OBJECTS
 
 from .checkpoint import ExpertMeta, ExpertPolicy, export_actor
+from .curves import export_curves
+from .distributed import process_group_from_env, resolve_device
 from .evaluate import evaluate_expert
 from .ppo_config import PPOConfig
 from .vec_env import CatchVecEnv, VecEnvConfig
@@ -42,6 +44,7 @@ class TrainRLConfig:
     out: str = "runs/expert_shadow"
     resume: str | None = None        # an rsl-rl model_<it>.pt to continue from
     torch_threads: int = 1
+    device: str = "cpu"              # cpu | cuda | auto; under torchrun: cuda:<LOCAL_RANK> (expert/distributed.py)
     ppo: PPOConfig = field(default_factory=PPOConfig)
 
 
@@ -53,13 +56,16 @@ def _latest_checkpoint(folder: Path) -> Path | None:
 def run(cfg: TrainRLConfig) -> int:
     torch.set_num_threads(cfg.torch_threads)
     torch.manual_seed(cfg.seed)
+    group = process_group_from_env()
+    device = resolve_device(cfg.device, group)
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "train_config.json").write_text(json.dumps(asdict(cfg), indent=2, default=str))
+    if group.is_main:
+        (out / "train_config.json").write_text(json.dumps(asdict(cfg), indent=2, default=str))
     catch = headless_config(cfg.launch_mode)
-    env = CatchVecEnv(VecEnvConfig(num_envs=cfg.num_envs, hand=cfg.hand, objects=tuple(cfg.objects), seed=cfg.seed,
-                                   reward_scale=cfg.reward_scale, catch=catch))
-    runner = OnPolicyRunner(env, cfg.ppo.to_rsl_rl(), log_dir=str(out), device="cpu")
+    env = CatchVecEnv(VecEnvConfig(num_envs=cfg.num_envs, hand=cfg.hand, objects=tuple(cfg.objects),
+                                   seed=group.env_seed(cfg.seed), reward_scale=cfg.reward_scale, catch=catch))
+    runner = OnPolicyRunner(env, cfg.ppo.to_rsl_rl(), log_dir=str(out) if group.is_main else None, device=device)
     resume = Path(cfg.resume) if cfg.resume else None
     if resume is not None and resume.is_dir():
         resume = _latest_checkpoint(resume)
@@ -76,30 +82,53 @@ def run(cfg: TrainRLConfig) -> int:
         runner.current_learning_iteration += 1
         done_iters += chunk
         bar.update(chunk)
-        meta = ExpertMeta(hand=cfg.hand, objects=list(cfg.objects), obs_dim=env.obs_dim, num_actions=env.num_actions,
-                          hidden_dims=list(cfg.ppo.actor_hidden_dims), activation=cfg.ppo.activation,
-                          train={"command": "telecatch train-rl " + " ".join(sys.argv[2:]), "config": asdict(cfg),
-                                 "seed": cfg.seed, "iterations": runner.current_learning_iteration,
-                                 "env_steps": runner.current_learning_iteration * cfg.num_envs * cfg.ppo.num_steps_per_env,
-                                 "wall_s": round(time.time() - start_wall, 1)})
-        export_actor(runner.alg.get_policy(), meta, out / "expert")
-        rates = evaluate_expert(ExpertPolicy.load(out / "expert"), list(cfg.objects), cfg.eval_episodes, seed=1,
-                                catch=catch, progress=False)
-        record = {"iteration": runner.current_learning_iteration, "wall_s": round(time.time() - start_wall, 1),
-                  **{name: r.rate for name, r in rates.items()}}
-        history.append(record)
-        with open(out / "eval.jsonl", "a") as f:
-            f.write(json.dumps(record) + "\n")
-        _log_eval(out, record, cfg.objects)
-        worst = min(r.rate for r in rates.values())
-        bar.set_postfix(min_success=f"{worst:.2f}", mean=f"{sum(r.rate for r in rates.values()) / len(rates):.2f}")
-        if worst >= cfg.target_success:
-            print(f"target reached: every object >= {cfg.target_success:.0%} on {cfg.eval_episodes} episodes")
+        stop = False
+        if group.is_main:  # rank 0 evaluates and exports; the others wait for its verdict
+            meta, stop = _evaluate_and_export(cfg, runner, env, catch, out, start_wall, history, bar)
+        if group.world_size > 1:
+            stop = broadcast_flag(stop, device)
+        if stop:
             break
     bar.close()
+    if not group.is_main:
+        return 0
     meta.train["wall_s"] = round(time.time() - start_wall, 1)
     (out / "expert" / "expert.json").write_text(meta.to_json())
+    export_curves(out, out / "expert")  # the reward-term curves travel with the exported expert
     return 0
+
+
+def _evaluate_and_export(cfg: TrainRLConfig, runner, env, catch, out: Path, start_wall: float, history: list,
+                         bar) -> tuple[ExpertMeta, bool]:
+    """Export the current actor, evaluate it per object, log; returns (meta, target reached)."""
+    meta = ExpertMeta(hand=cfg.hand, objects=list(cfg.objects), obs_dim=env.obs_dim, num_actions=env.num_actions,
+                      hidden_dims=list(cfg.ppo.actor_hidden_dims), activation=cfg.ppo.activation,
+                      train={"command": "telecatch train-rl " + " ".join(sys.argv[2:]), "config": asdict(cfg),
+                             "seed": cfg.seed, "iterations": runner.current_learning_iteration,
+                             "env_steps": runner.current_learning_iteration * cfg.num_envs * cfg.ppo.num_steps_per_env,
+                             "wall_s": round(time.time() - start_wall, 1)})
+    export_actor(runner.alg.get_policy(), meta, out / "expert")
+    rates = evaluate_expert(ExpertPolicy.load(out / "expert"), list(cfg.objects), cfg.eval_episodes, seed=1,
+                            catch=catch, progress=False)
+    record = {"iteration": runner.current_learning_iteration, "wall_s": round(time.time() - start_wall, 1),
+              **{name: r.rate for name, r in rates.items()}}
+    history.append(record)
+    with open(out / "eval.jsonl", "a") as f:
+        f.write(json.dumps(record) + "\n")
+    _log_eval(out, record, cfg.objects)
+    worst = min(r.rate for r in rates.values())
+    bar.set_postfix(min_success=f"{worst:.2f}", mean=f"{sum(r.rate for r in rates.values()) / len(rates):.2f}")
+    if worst >= cfg.target_success:
+        print(f"target reached: every object >= {cfg.target_success:.0%} on {cfg.eval_episodes} episodes")
+        return meta, True
+    return meta, False
+
+
+def broadcast_flag(flag: bool, device: str) -> bool:
+    """Rank 0's ``flag`` on every rank (so all of them stop at the same iteration)."""
+    value = torch.tensor([1.0 if flag else 0.0], device=device)
+    torch.distributed.broadcast(value, src=0)
+    return bool(value.item() > 0.5)
 
 
 def _log_eval(out: Path, record: dict, objects) -> None:

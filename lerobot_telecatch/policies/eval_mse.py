@@ -1,8 +1,10 @@
 """``telecatch eval-mse``: the paper's Table 2 on the validation split of a dataset, per object (task).
 
 For each policy (any of ``diffusion`` / ``dp3`` / ``dp_u3r`` checkpoints, i.e. ``.../pretrained_model``):
-(a) noise-prediction MSE: the UNet's epsilon prediction vs the true noise at seeded timesteps and
-    seeded noise (identical draws for every policy), in normalised action space, padded steps masked;
+(a) noise-prediction MSE: the noise the UNet's prediction implies (its epsilon, or derived from its x0
+    prediction for ``prediction_type=sample``) vs the true noise at seeded timesteps and seeded noise
+    (identical draws for every policy), in normalised action space, padded steps masked; also the MSE
+    of the UNet's own training target (``target_mse``);
 (b) denoised-action MSE: a full DDIM/DDPM sampling from seeded prior noise vs the ground-truth
     actions of the executed steps (n_action_steps from the current frame), in action units.
 Writes ``mse.json`` and ``mse.md`` (one row per policy, one column per object) to ``out_dir``.
@@ -65,6 +67,12 @@ def split_episodes_by_task(root: str | Path, repo_id: str, split: int) -> dict[s
 
 
 def object_label(task: str) -> str:
+    """The object's registry name for a dataset task text ("catch the falling toy truck" -> "truck")."""
+    from lerobot_env_telecatch.objects import get_object, object_names
+
+    for name in object_names():
+        if get_object(name).task == task:
+            return name
     return task.removeprefix("catch the falling ").strip() or task
 
 
@@ -107,22 +115,34 @@ def batch_errors(policy, post, batch: dict, gen: torch.Generator, n_noise_draws:
     is_pad = batch.get("action_is_pad")
     b = actions.shape[0]
     global_cond = model._prepare_global_conditioning(batch)  # (B, G)
-    noise_sum, noise_n = 0.0, 0
+    sums = {"noise_mse": [0.0, 0], "target_mse": [0.0, 0]}
     for _ in range(n_noise_draws):
         t = torch.randint(0, model.noise_scheduler.config.num_train_timesteps, (b,), generator=gen)
         eps = torch.randn(actions.shape, generator=gen)
         noisy = model.noise_scheduler.add_noise(actions, eps, t)
         pred = model.unet(noisy, t, global_cond=global_cond)
         target = eps if cfg.prediction_type == "epsilon" else actions
-        s, n = _masked_mse(pred, target, is_pad)
-        noise_sum, noise_n = noise_sum + s, noise_n + n
+        for key, (a, ref) in {"noise_mse": (implied_noise(model.noise_scheduler, noisy, pred, t, cfg.prediction_type), eps),
+                              "target_mse": (pred, target)}.items():
+            s, n = _masked_mse(a, ref, is_pad)
+            sums[key][0] += s
+            sums[key][1] += n
     prior = torch.randn(actions.shape, generator=gen)
     sample = model.conditional_sample(b, global_cond=global_cond, noise=prior)  # (B, horizon, A)
     start, end = cfg.n_obs_steps - 1, cfg.n_obs_steps - 1 + cfg.n_action_steps
     pred_actions = post(sample[:, start:end])
     true_actions = post(actions[:, start:end])
     act = _masked_mse(pred_actions, true_actions, None if is_pad is None else is_pad[:, start:end])
-    return {"noise_mse": (noise_sum, noise_n), "action_mse": act}
+    return {"noise_mse": tuple(sums["noise_mse"]), "target_mse": tuple(sums["target_mse"]), "action_mse": act}
+
+
+def implied_noise(scheduler, noisy: torch.Tensor, pred: torch.Tensor, t: torch.Tensor, prediction_type: str) -> torch.Tensor:
+    """The noise estimate a prediction implies (Table 2's metric for either parameterisation):
+    epsilon as predicted, or from a sample (x0) prediction: (x_t - sqrt(abar_t) x0^) / sqrt(1 - abar_t)."""
+    if prediction_type == "epsilon":
+        return pred
+    abar = scheduler.alphas_cumprod.to(pred.device)[t].view(-1, *([1] * (pred.dim() - 1)))
+    return (noisy - abar.sqrt() * pred) / (1 - abar).sqrt()
 
 
 def evaluate_policy(path: str | Path, cfg: EvalMSEConfig, episodes_by_task: dict[str, list[int]]) -> dict:
@@ -138,7 +158,7 @@ def evaluate_policy(path: str | Path, cfg: EvalMSEConfig, episodes_by_task: dict
         idx = sample_indices(len(ds), cfg.max_samples_per_object)
         loader = torch.utils.data.DataLoader(torch.utils.data.Subset(ds, idx), batch_size=cfg.batch_size,
                                              shuffle=False)
-        sums = {"noise_mse": [0.0, 0], "action_mse": [0.0, 0]}
+        sums = {"noise_mse": [0.0, 0], "target_mse": [0.0, 0], "action_mse": [0.0, 0]}
         for batch_i, raw in enumerate(loader):
             gen = torch.Generator().manual_seed(cfg.seed * 1_000_003 + task_i * 10_007 + batch_i)
             errs = batch_errors(policy, post, pre(raw), gen, cfg.n_noise_draws)
@@ -147,7 +167,11 @@ def evaluate_policy(path: str | Path, cfg: EvalMSEConfig, episodes_by_task: dict
                 sums[k][1] += n
         results[object_label(task)] = {k: s / max(n, 1) for k, (s, n) in sums.items()} | {"n_samples": len(idx)}
     return {"type": policy.config.type, "path": str(path), "per_object": results,
-            "mean": {k: float(np.mean([r[k] for r in results.values()])) for k in ("noise_mse", "action_mse")}}
+            "n_params": sum(p.numel() for p in policy.parameters()),
+            "down_dims": list(getattr(policy.config, "down_dims", []) or []),
+            "prediction_type": policy.config.prediction_type,
+            "mean": {k: float(np.mean([r[k] for r in results.values()])) for k in ("noise_mse", "target_mse",
+                                                                                    "action_mse")}}
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -160,12 +184,14 @@ def markdown_table(report: dict) -> str:
     objects = list(next(iter(report["policies"].values()))["per_object"])
     lines = []
     for metric, title in (("noise_mse", "(a) noise-prediction MSE (normalised actions, seeded timesteps)"),
+                          ("target_mse", "(a') MSE of the UNet's training target (noise or clean chunk)"),
                           ("action_mse", "(b) denoised-action MSE (action units, executed steps)")):
-        lines += [f"**{title}**", "", "| policy | " + " | ".join(objects) + " | mean |",
-                  "|---" * (len(objects) + 2) + "|"]
+        lines += [f"**{title}**", "", "| policy | UNet | params | " + " | ".join(objects) + " | mean |",
+                  "|---" * (len(objects) + 4) + "|"]
         for name, res in report["policies"].items():
-            cells = [f"{res['per_object'][o][metric]:.4f}" for o in objects]
-            lines.append(f"| {name} | " + " | ".join(cells) + f" | {res['mean'][metric]:.4f} |")
+            cells = [f"{res['per_object'][o].get(metric, float('nan')):.4f}" for o in objects]
+            size = f"{tuple(res.get('down_dims', []))} | {res.get('n_params', 0) / 1e6:.2f}M"
+            lines.append(f"| {name} | {size} | " + " | ".join(cells) + f" | {res['mean'].get(metric, float('nan')):.4f} |")
         lines.append("")
     return "\n".join(lines)
 

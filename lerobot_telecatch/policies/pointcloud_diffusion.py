@@ -22,12 +22,14 @@ computation per frame).
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import torch
 import torch.nn.functional as F  # noqa: N812
 from torch import Tensor, nn
 
+from lerobot.configs.types import NormalizationMode
 from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 from lerobot.policies.diffusion.modeling_diffusion import (
     DiffusionConditionalUnet1d,
@@ -39,8 +41,9 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from lerobot.utils.import_utils import require_package
 
+from ..daim.schedule import DAIMConfig
 from .fast_unet import fast_conditional_sample
-from .pointcloud_encoder import EncoderOutput, reconstruction_loss
+from .pointcloud_encoder import EncoderOutput, gather_points, reconstruction_loss
 
 OBS_POINT_CLOUD = "observation.point_cloud"
 
@@ -84,6 +87,14 @@ class PointCloudDiffusionConfig(DiffusionConfig):
     noise_scheduler_type: str = "DDIM"
     num_train_timesteps: int = 100
     num_inference_steps: int | None = 10
+    # The UNet predicts the clean chunk: on our data epsilon prediction had a denoised-action MSE of 0.77
+    # after 1,200 steps where sample prediction reached 0.11 after 300 (BENCHMARKS.md, issue 4).
+    prediction_type: str = "sample"
+    optimizer_lr: float = 1e-3
+    scheduler_warmup_steps: int = 200
+    normalization_mapping: dict[str, NormalizationMode] = field(default_factory=lambda: {
+        "VISUAL": NormalizationMode.MEAN_STD, "STATE": NormalizationMode.MIN_MAX,
+        "ENV": NormalizationMode.MIN_MAX, "ACTION": NormalizationMode.MIN_MAX})  # + ENV: object speeds
     pretrained_backbone_weights: str | None = None  # no vision backbone is built (no image inputs)
 
     point_cloud_key: str = OBS_POINT_CLOUD
@@ -92,6 +103,9 @@ class PointCloudDiffusionConfig(DiffusionConfig):
     use_env_state: bool = True  # condition also on observation.environment_state when the dataset has it
     fast_inference: bool = True  # no-grad sampling on the packed UNet (fast_unet.py); same actions
     cache_frame_features: bool = True  # inference: reuse f^g of frames still in the observation window
+    # Shared autonomy at inference (lerobot-eval --policy.daim.mixer=daim with an operator on the env):
+    # the mixer inside the denoising loop; "none" = the policy alone. Never used in training.
+    daim: DAIMConfig = field(default_factory=lambda: DAIMConfig(mixer="none"))
 
     def __post_init__(self):
         super().__post_init__()
@@ -259,7 +273,9 @@ class PointCloudDiffusionModel(DiffusionModel):
         b, t = cloud.shape[:2]
         out = self.pc_encoder(cloud.flatten(0, 1), with_recon=with_recon)  # over (B*T, N, 3)
         recon = None if out.recon is None else out.recon.unflatten(0, (b, t))
-        return EncoderOutput(global_feature=out.global_feature.unflatten(0, (b, t)), recon=recon)
+        index = None if out.recon_index is None else out.recon_index.unflatten(0, (b, t))
+        return EncoderOutput(global_feature=out.global_feature.unflatten(0, (b, t)), recon=recon,
+                             recon_index=index)
 
     def global_conditioning(self, batch: dict[str, Tensor], point_feature: Tensor) -> Tensor:
         """[state, env_state?, f^g] per observation step, flattened: (B, T * cond_dim)."""
@@ -308,7 +324,9 @@ class PointCloudDiffusionModel(DiffusionModel):
         loss = lambda_noise * loss_noise
         info = {"loss_noise": loss_noise.item()}
         if enc.recon is not None:
-            loss_recon = reconstruction_loss(cloud, enc.recon).mean()       # Eq. 8, mean over (B, T)
+            target = cloud if enc.recon_index is None else gather_points(
+                cloud.flatten(0, 1), enc.recon_index.flatten(0, 1)).unflatten(0, cloud.shape[:2])
+            loss_recon = reconstruction_loss(target, enc.recon).mean()      # Eq. 8, mean over (B, T)
             loss = loss + lambda_recon * loss_recon
             info["loss_recon"] = loss_recon.item()
         return loss, info
@@ -333,6 +351,21 @@ class PointCloudDiffusionPolicy(DiffusionPolicy):
     @classmethod
     def make_encoder(cls, config: PointCloudDiffusionConfig) -> nn.Module:
         raise NotImplementedError
+
+    @classmethod
+    def from_pretrained(cls, pretrained_name_or_path: str | Path, *args, **kwargs):
+        """LeRobot's loader; then, when ``config.daim.mixer`` is not ``none``, the mixer is attached with
+        the checkpoint's own action normaliser (``policy_preprocessor.json``), so ``lerobot-eval
+        --policy.path=... --policy.daim.mixer=daim`` runs Tele-Catch."""
+        policy = super().from_pretrained(pretrained_name_or_path, *args, **kwargs)
+        if policy.config.daim.mixer != "none":
+            from lerobot.policies.factory import make_pre_post_processors
+
+            from ..daim.denoise_hook import attach_daim
+
+            pre, _ = make_pre_post_processors(policy.config, pretrained_path=str(pretrained_name_or_path))
+            attach_daim(policy, policy.config.daim, preprocessor=pre)
+        return policy
 
     def reset(self):
         super().reset()

@@ -130,8 +130,11 @@ class PointMLP(nn.Module):
 
 
 def max_pool_points(features: Tensor) -> Tensor:
-    """Symmetric pooling over the point axis: (B, N, C) -> (B, C); invariant to point order."""
-    return features.amax(dim=-2)
+    """Symmetric pooling over the point axis: (B, N, C) -> (B, C); invariant to point order.
+    ``max`` with indices rather than ``amax``: same values, and its backward is one scatter through the
+    arg-max indices (``amax``'s backward compares the whole (B, N, C) input with the result; 110 of
+    780 ms of a batch-32 training step here)."""
+    return features.max(dim=-2).values
 
 
 class GlobalLocalAttention(nn.Module):
@@ -183,20 +186,32 @@ def reconstruction_loss(points: Tensor, recon: Tensor) -> Tensor:
     return (points - recon).pow(2).sum(dim=-1).mean(dim=-1)
 
 
+def sample_point_indices(n_clouds: int, n_points: int, n_samples: int, device=None) -> Tensor:
+    """``n_samples`` distinct point indices per cloud, uniformly at random: (n_clouds, n_samples)."""
+    return torch.rand(n_clouds, n_points, device=device).argsort(dim=1)[:, :n_samples]
+
+
+def gather_points(x: Tensor, index: Tensor) -> Tensor:
+    """Rows ``index`` (B, M) of each (B, N, C) -> (B, M, C)."""
+    return x.gather(1, index.unsqueeze(-1).expand(-1, -1, x.shape[-1]))
+
+
 @dataclass
 class EncoderOutput:
     global_feature: Tensor          # (B, d) f^g: the only part that conditions the diffusion model
     recon: Tensor | None = None     # (B, N, 3) p^ (training / with_recon only)
     z: Tensor | None = None         # (B, d)
+    recon_index: Tensor | None = None  # (B, M') the points ``recon`` predicts, when a subset; None: all
 
 
 class U3REncoder(nn.Module):
     """DP-U3R's unsupervised 3D representation encoder."""
 
     def __init__(self, dims: tuple[int, ...] = (64, 128, 256), noise_std: float = 0.01, n_heads: int = 4,
-                 recon_hidden: int = 128):
+                 recon_hidden: int = 128, recon_points: int | None = None):
         super().__init__()
         self.noise_std = float(noise_std)
+        self.recon_points = recon_points  # None: all points; else a random subset per cloud (see forward)
         self.point_mlp = PointMLP(3, dims)
         self.attention = GlobalLocalAttention(dims[-1], n_heads)
         self.recon_head = ReconstructionHead(dims[-1], recon_hidden)
@@ -214,7 +229,14 @@ class U3REncoder(nn.Module):
         f = self.point_mlp(self.perturb(points))  # (B, N, d)
         fg = max_pool_points(f)                   # (B, d)
         z = self.attention(f, fg)                  # (B, d)
-        return EncoderOutput(global_feature=fg, recon=self.recon_head(f, z), z=z)
+        n_points = points.shape[-2]
+        if self.recon_points is None or self.recon_points >= n_points:
+            return EncoderOutput(global_feature=fg, recon=self.recon_head(f, z), z=z)
+        # Eq. 8 as a Monte-Carlo mean over a uniform random subset of M' points per cloud (unbiased for the
+        # mean over all M points); f^g, z and the attention still see every point.
+        index = sample_point_indices(points.shape[0], n_points, self.recon_points, device=points.device)
+        recon = self.recon_head(gather_points(f, index), z)             # (B, M', 3)
+        return EncoderOutput(global_feature=fg, recon=recon, z=z, recon_index=index)
 
 
 class DP3Encoder(nn.Module):

@@ -20,11 +20,15 @@ class DPU3RConfig(PointCloudDiffusionConfig):
         the UNet (BENCHMARKS.md); the paper's feature size is kept.
     attention_heads: heads of the attention module A({f_i}, f^g) -> z (Eq. 7).
     recon_hidden: width of the reconstruction head p^ = R(f_i, z).
+    recon_points: points per cloud the reconstruction head predicts in a training step, drawn uniformly
+        at random each step (Eq. 8 as an unbiased Monte-Carlo mean); None = all 1300. 256 by default:
+        the head over all 2 x 1300 points per sample was a third of a CPU training step (BENCHMARKS.md).
     """
 
     point_mlp_dims: tuple[int, ...] = (32, 256)
     point_noise_std: float = 0.01
     attention_heads: int = 4
     recon_hidden: int = 128
+    recon_points: int | None = 256
     lambda_recon: float = 1.0
     lambda_noise: float = 1.0

@@ -14,4 +14,5 @@ class DPU3RPolicy(PointCloudDiffusionPolicy):
     @classmethod
     def make_encoder(cls, config: DPU3RConfig) -> U3REncoder:
         return U3REncoder(dims=tuple(config.point_mlp_dims), noise_std=config.point_noise_std,
-                          n_heads=config.attention_heads, recon_hidden=config.recon_hidden)
+                          n_heads=config.attention_heads, recon_hidden=config.recon_hidden,
+                          recon_points=config.recon_points)

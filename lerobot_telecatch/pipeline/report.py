@@ -1,0 +1,225 @@
+"""The run's ``report.md`` and its figures: success tables in the paper's layout (with trial counts and
+Wilson 95% CIs, the passive baselines beside them, the paper's numbers labelled as such), Table 2, PPO
+reward-term curves of the expert, the policies' training losses, a point-cloud figure and the
+side-by-side episode videos. ``render_report`` is a pure function of the collected results.
+"""
+from __future__ import annotations
+
+import json
+import platform
+import time
+from pathlib import Path
+
+from . import paper_numbers
+
+DIFFERENCES_FROM_PAPER = """\
+- **Simulator**: MuJoCo 4 on a CPU (the paper: Isaac Gym on a GPU), 60 Hz control, 5 physics substeps.
+- **Hands**: ShadowHand from the gymnasium-robotics wheel on a 6-DoF position-controlled base; the 16-DoF
+  hand is this project's own parametric `linker16` (no LinkerHand model is available offline), not the
+  paper's LinkerHand-L20.
+- **Objects**: the paper's 13 categories rebuilt from convex primitives by this project's code (sizes and
+  masses chosen to be plausible), not the paper's meshes.
+- **Operator**: a seeded synthetic operator (the RL expert's plan seen through a reaction delay, perception
+  noise and the paper's four error types: timing, pose, force, retargeting, plus tremor) plays the human;
+  the paper used people with a glove. Its `novice` / `expert` profiles are in `configs/operators/`.
+- **Expert**: PPO with a smaller network ([512, 256, 128]) and 128 envs x 16 steps, sized for 2 CPU cores
+  (`configs/expert/README.md`).
+- **Scale**: the dataset size and training steps of this run are in the Setup section; the paper trained
+  on 5000 + 1000 episodes per object on a GPU.
+"""
+
+
+def _pct(rate: dict) -> str:
+    return (f"{100 * rate['rate']:.1f} [{100 * rate['ci95_low']:.1f}, {100 * rate['ci95_high']:.1f}] "
+            f"({rate['successes']}/{rate['trials']})")
+
+
+def success_table(results: dict, paper: dict[str, dict[str, float]] | None = None) -> str:
+    """Rows = methods, columns = objects (success %), then the pooled mean with its CI and counts; the
+    paper's rows (labelled) for the objects it reports."""
+    methods = results["methods"]
+    if not methods:
+        return "(no methods evaluated)\n"
+    objects = list(next(iter(methods.values()))["objects"])
+    lines = ["| method | " + " | ".join(objects) + " | mean [95% CI] (successes/trials) |",
+             "|---" * (len(objects) + 2) + "|"]
+    for label, m in methods.items():
+        cells = [f"{100 * m['objects'][o]['rate']:.1f}" for o in objects]
+        lines.append(f"| {label} | " + " | ".join(cells) + f" | {_pct(m['mean'])} |")
+    for label, per_object in (paper or {}).items():
+        cells = [f"{per_object[o]:.1f}" if o in per_object else "-" for o in objects]
+        shown = [per_object[o] for o in objects if o in per_object]
+        mean = f"{sum(shown) / len(shown):.1f} (paper, {len(shown)} objects shown)" if shown else "-"
+        lines.append(f"| *paper: {label}* | " + " | ".join(cells) + f" | {mean} |")
+    return "\n".join(lines) + "\n"
+
+
+def gain_line(results: dict, policy_label: str) -> str | None:
+    """'Tele-Catch(X) - Tele-Pure = +N points' with both rates, when both were evaluated."""
+    methods = results["methods"]
+    pure, catch = methods.get("Tele-Pure"), methods.get(f"Tele-Catch({policy_label})")
+    if not (pure and catch):
+        return None
+    gain = 100 * (catch["mean"]["rate"] - pure["mean"]["rate"])
+    return (f"Tele-Catch({policy_label}) {100 * catch['mean']['rate']:.1f}% vs Tele-Pure "
+            f"{100 * pure['mean']['rate']:.1f}%: **{gain:+.1f} points** "
+            f"(n = {catch['mean']['trials']} episodes each, same env seeds).")
+
+
+def mse_table(report: dict) -> str:
+    policies = report["policies"]
+    objects = list(next(iter(policies.values()))["per_object"])
+    lines = ["| policy | UNet down_dims | params | " + " | ".join(objects) + " | mean |",
+             "|---" * (len(objects) + 4) + "|"]
+    for name, res in policies.items():
+        cells = [f"{res['per_object'][o]['noise_mse']:.4f}" for o in objects]
+        lines.append(f"| {name} | {tuple(res.get('down_dims', []))} | {res.get('n_params', 0) / 1e6:.2f}M | "
+                     + " | ".join(cells) + f" | {res['mean']['noise_mse']:.4f} |")
+    for name, per_object in paper_numbers.NOISE_MSE.items():
+        cells = [f"{per_object[o]:.3f}" if o in per_object else "-" for o in objects]
+        lines.append(f"| *paper: {name}* | - | - | " + " | ".join(cells) + " | - |")
+    for metric, title in (("target_mse", "MSE of each UNet's own training target (the noise for epsilon "
+                                         "prediction, the clean chunk for sample prediction):"),
+                          ("action_mse", "Denoised-action MSE (a full 10-step DDIM sampling vs the executed "
+                                         "actions, action units):")):
+        lines += ["", title, "", "| policy | " + " | ".join(objects) + " | mean |", "|---" * (len(objects) + 2) + "|"]
+        for name, res in policies.items():
+            cells = [f"{res['per_object'][o].get(metric, float('nan')):.4f}" for o in objects]
+            lines.append(f"| {name} | " + " | ".join(cells) + f" | {res['mean'].get(metric, float('nan')):.4f} |")
+    return "\n".join(lines) + "\n"
+
+
+def _rel(path: str | Path, base: Path) -> str:
+    try:
+        return str(Path(path).resolve().relative_to(base.resolve()))
+    except ValueError:
+        return str(path)
+
+
+def render_report(ctx: dict) -> str:
+    """``ctx``: {preset, out, created, machine, stage_seconds, hands: {hand: {...stage outputs, loaded
+    JSON under 'teleop_results' / 'mse' / 'collection'}}, figures: {...}}. Returns Markdown."""
+    base = Path(ctx["out"])
+    lines = [f"# Tele-Catch pipeline report: preset `{ctx['preset']}`", "",
+             f"Created {ctx['created']} on {ctx['machine']}. Every rate is successes/trials over seeded episodes "
+             "with a Wilson 95% CI; every method of a table ran on the same env seeds. Numbers marked *paper* "
+             "are copied from the paper's tables for context (a different simulator, objects and operator).", ""]
+    if ctx.get("stage_seconds"):
+        lines += ["Stage wall times: " + ", ".join(f"{k} {v:.0f} s" for k, v in ctx["stage_seconds"].items()), ""]
+    lines += ["## What differs from the paper", "", DIFFERENCES_FROM_PAPER]
+    for hand, h in ctx["hands"].items():
+        lines += [f"## Hand `{hand}`", ""]
+        col = h.get("collection")
+        if col:
+            tot = col["counts"]["total"]
+            lines += ["### Setup", "",
+                      f"- Dataset: `{_rel(h['collect']['root'], base)}`: {tot['kept']} episodes "
+                      f"({tot['train']} train / {tot['val']} val), {tot['frames']} frames, objects "
+                      f"{', '.join(col['objects'])}; Q(tau) kept {tot['kept']} of {tot['attempts']} expert rollouts "
+                      f"({tot['dropped']} dropped, {tot['too_far']} too far).",
+                      f"- Policies trained with `lerobot-train`: "
+                      + ", ".join(f"`{n}` ({ctx['train_steps']} steps, batch {ctx['batch_size']})"
+                                  for n in h.get("train", {})), ""]
+        for key, res in h.get("teleop_results", {}).items():
+            operator, split = key.rsplit("_", 1)
+            paper = paper_numbers.SUCCESS_BY_OBJECT if split == "seen" and hand == "shadow" else None
+            title = {"seen": "Table 1 (success rate, %)", "unseen": "Unseen objects (success rate, %)"}[split]
+            lines += [f"### {title}: operator `{operator}`", "", success_table(res, paper)]
+            for label in (m[len("Tele-Catch("):-1] for m in res["methods"] if m.startswith("Tele-Catch(")):
+                line = gain_line(res, label)
+                if line:
+                    lines += [line, ""]
+            png = h["teleop"][key].get("png")
+            if png and Path(png).exists():
+                lines += [f"![{key}]({_rel(png, base)})", ""]
+        if h.get("mse"):
+            lines += ["### Table 2: noise-prediction MSE on the validation split", "", mse_table(h["mse"])]
+        fig = ctx["figures"].get(hand, {})
+        lines += ["### Training curves", ""]
+        if fig.get("ppo"):
+            lines += [f"PPO expert (shipped checkpoint; the paper's reward terms, Eq. 3): "
+                      f"![ppo]({_rel(fig['ppo'], base)})", ""]
+        if fig.get("policy"):
+            lines += [f"Diffusion policies (`lerobot-train` log): ![losses]({_rel(fig['policy'], base)})", ""]
+        if fig.get("cloud"):
+            lines += ["### Point clouds", "", f"![clouds]({_rel(fig['cloud'], base)})", ""]
+        vids = h.get("videos", {}).get("episodes", [])
+        if vids:
+            lines += ["### Episodes: Tele-Pure (left) vs Tele-Catch (right), same seed", ""]
+            for v in vids:
+                outcome = (f"Tele-Pure {'caught' if v['tele_pure_success'] else 'failed'}, "
+                           f"Tele-Catch {'caught' if v['tele_catch_success'] else 'failed'}")
+                lines += [f"- `{v['object']}` seed {v['seed']} ({outcome}): [video]({_rel(v['video'], base)})",
+                          f"  ![{v['object']}]({_rel(v['png'], base)})"]
+            lines.append("")
+    return "\n".join(lines)
+
+
+# ---- figures ----------------------------------------------------------------------------------------
+
+def plot_ppo_curves(csv_path: Path, out: Path) -> Path | None:
+    from ..expert.curves import read_curves_csv
+
+    if not csv_path.exists():
+        return None
+    curves = read_curves_csv(csv_path)
+    tags = [t for t in curves if t.startswith("reward/")] + ["episode/success_rate", "episode/drop_rate"]
+    return _plot_grid({t: curves[t] for t in tags if t in curves}, out, "PPO iteration")
+
+
+def plot_policy_curves(curves_by_policy: dict[str, Path], out: Path) -> Path | None:
+    import csv
+
+    series: dict[str, list] = {}
+    for name, path in curves_by_policy.items():
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+        for key in ("loss", "loss_noise", "loss_recon"):
+            points = [(float(r["step"]), float(r[key])) for r in rows if r.get(key)]
+            if points:
+                series[f"{name}: {key}"] = points
+    return _plot_grid(series, out, "training step") if series else None
+
+
+def _plot_grid(series: dict[str, list], out: Path, xlabel: str) -> Path | None:
+    if not series:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(series)
+    cols = min(4, n)
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.4 * rows), squeeze=False)
+    for ax, (title, points) in zip(axes.flat, series.items()):
+        xs, ys = zip(*points)
+        ax.plot(xs, ys, lw=1)
+        ax.set_title(title, fontsize=8)
+        ax.set_xlabel(xlabel, fontsize=7)
+        ax.tick_params(labelsize=7)
+    for ax in list(axes.flat)[n:]:
+        ax.axis("off")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def machine_description() -> str:
+    import os
+
+    import torch
+
+    gpu = torch.cuda.get_device_name(0) if torch.cuda.is_available() else "no GPU"
+    return f"{platform.machine()} {os.cpu_count()} cores, {gpu}, Python {platform.python_version()}, torch {torch.__version__}"
+
+
+def load_json(path: str | Path | None):
+    return json.loads(Path(path).read_text()) if path and Path(path).exists() else None
+
+
+def now() -> str:
+    return time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())

@@ -109,8 +109,6 @@ class TelecatchEnv(gym.Env):
         # tree (one root: the base) as one row
         self._tip_cvel_flat = (6 * self._tip_bodies[:, None] + np.arange(6)).ravel()
         self._tip_root = int(self._tip_roots[0]) if len(set(self._tip_roots.tolist())) == 1 else None
-        self._episode_steps = self.cfg.episode_steps
-        self._success_cfg = self.cfg.success
         self._views_of = None  # the MjData the cached views below look into
         # reset: the nominal hand pose and the initial ctrl
         self._hand_qpos = S.contiguous_index(idx.hand_qpos)
@@ -223,7 +221,7 @@ class TelecatchEnv(gym.Env):
         n_contacts, on_floor = self._object_contacts()
         state = self._read_state()
         st = state.tolist()
-        succ = self._success_cfg
+        succ = self.cfg.success
         dropped_now = not self.dropped and is_dropped(st[2], self.palm_z0, on_floor, succ)
         self.dropped = self.dropped or dropped_now
         distance = self._object_palm_distance()
@@ -231,7 +229,7 @@ class TelecatchEnv(gym.Env):
         self.hold_streak = update_hold_streak(self.hold_streak, holding)
         reward, weighted = self._step_reward(st, a, dropped_now)
         terminated = self.dropped
-        truncated = self.step_count >= self._episode_steps and not terminated
+        truncated = self.step_count >= self.cfg.episode_steps and not terminated
         info = self._info(n_contacts=n_contacts, holding=holding, distance=distance)
         info["reward_terms"] = weighted
         return self._observation(state), reward, terminated, truncated, info
@@ -241,8 +239,8 @@ class TelecatchEnv(gym.Env):
         n = self.n_actions
         if type(action) is np.ndarray and action.shape == (n,) and action.dtype.kind == "f":
             a = action if action.dtype is _FLOAT64 else action.astype(np.float64)
-            if math.isfinite(a.dot(a)):  # a finite sum of squares has no NaN/inf in it
-                return a
+            if math.isfinite(a.dot(a)):  # a finite sum of squares has no NaN/inf in it (an overflow
+                return a                   # only takes the slow way)
         return validate_action(action, n)  # converts, or raises naming the bad entries
 
     def _set_ctrl(self, a: np.ndarray) -> None:
@@ -333,12 +331,12 @@ class TelecatchEnv(gym.Env):
         return self._read_state()
 
     def _info(self, n_contacts: int, holding: bool, distance: float | None = None) -> dict:
-        done = self.step_count >= self._episode_steps
+        done = self.step_count >= self.cfg.episode_steps
         if distance is None:
             distance = self._object_palm_distance()
         return {
-            "is_success": is_success(self.hold_streak, self.dropped, self.step_count, self._episode_steps,
-                                     self._success_cfg) if done else False,
+            "is_success": is_success(self.hold_streak, self.dropped, self.step_count, self.cfg.episode_steps,
+                                     self.cfg.success) if done else False,
             "dropped": self.dropped,
             "object_palm_distance": distance,
             "n_hand_contacts": n_contacts,

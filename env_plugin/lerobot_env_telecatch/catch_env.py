@@ -239,8 +239,9 @@ class TelecatchEnv(gym.Env):
         n = self.n_actions
         if type(action) is np.ndarray and action.shape == (n,) and action.dtype.kind == "f":
             a = action if action.dtype is _FLOAT64 else action.astype(np.float64)
-            if math.isfinite(a.dot(a)):  # a finite sum of squares has no NaN/inf in it (an overflow
-                return a                   # only takes the slow way)
+            # a finite sum of squares has no NaN/inf in it (an overflow only takes the slow way)
+            if math.isfinite(a.dot(a)):
+                return a
         return validate_action(action, n)  # converts, or raises naming the bad entries
 
     def _set_ctrl(self, a: np.ndarray) -> None:

@@ -69,3 +69,14 @@ def write_rollout_dataset(root: str | Path, repo_id: str = "telecatch/policy-tes
         env.close()
     dataset.finalize()
     return dataset
+
+
+def minmax_stats(rows) -> dict:
+    """LeRobot-style stats of the last axis of ``rows`` (any leading shape), with a small margin on max/std."""
+    import torch
+
+    x = np.asarray(rows, dtype=np.float32)
+    x = x.reshape(-1, x.shape[-1])
+    return {"min": torch.from_numpy(x.min(0)), "max": torch.from_numpy(x.max(0) + 1e-3),
+            "mean": torch.from_numpy(x.mean(0)), "std": torch.from_numpy(x.std(0) + 1e-3),
+            "count": torch.tensor([len(x)])}

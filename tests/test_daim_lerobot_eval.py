@@ -12,16 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from policy_fixtures import minmax_stats
 
 BIN = Path(sys.executable).parent
 N_ACTION, N_STATE, N_ENV = 26, 30, 31
-
-
-def _stats(x: np.ndarray) -> dict[str, torch.Tensor]:
-    x = x.reshape(-1, x.shape[-1]).astype(np.float32)
-    return {"min": torch.from_numpy(x.min(0)), "max": torch.from_numpy(x.max(0) + 1e-3),
-            "mean": torch.from_numpy(x.mean(0)), "std": torch.from_numpy(x.std(0) + 1e-3),
-            "count": torch.tensor([len(x)])}
 
 
 def _save_dp_u3r(path: Path) -> None:
@@ -41,9 +35,9 @@ def _save_dp_u3r(path: Path) -> None:
             rows[key].append(obs[key])
         obs, *_ = env.step(np.zeros(N_ACTION))
     env.close()
-    stats = {"observation.state": _stats(np.stack(rows["agent_pos"])),
-             "observation.environment_state": _stats(np.stack(rows["environment_state"])),
-             "observation.point_cloud": _stats(np.stack(rows["point_cloud"])),
+    stats = {"observation.state": minmax_stats(np.stack(rows["agent_pos"])),
+             "observation.environment_state": minmax_stats(np.stack(rows["environment_state"])),
+             "observation.point_cloud": minmax_stats(np.stack(rows["point_cloud"])),
              "action": {"min": -torch.ones(N_ACTION), "max": torch.ones(N_ACTION)}}
     cfg = DPU3RConfig(
         input_features={"observation.state": PolicyFeature(FeatureType.STATE, (N_STATE,)),

@@ -14,6 +14,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from policy_fixtures import minmax_stats
 
 import lerobot_env_telecatch
 from lerobot.configs import FeatureType, PolicyFeature
@@ -116,13 +117,6 @@ def test_plugin_is_discoverable_by_distribution_name():
 
 # ---- the real lerobot-eval on a saved, freshly initialised LeRobot diffusion policy
 
-def _stats(rows: list[np.ndarray]) -> dict[str, torch.Tensor]:
-    x = np.stack(rows).astype(np.float32)
-    return {"min": torch.from_numpy(x.min(0)), "max": torch.from_numpy(x.max(0) + 1e-3),
-            "mean": torch.from_numpy(x.mean(0)), "std": torch.from_numpy(x.std(0) + 1e-3),
-            "count": torch.tensor([len(x)])}
-
-
 def _save_diffusion_policy(path: Path) -> None:
     from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
     from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
@@ -141,7 +135,7 @@ def _save_diffusion_policy(path: Path) -> None:
             actions.append(action)
             obs, *_ = env.step(action)
     env.close()
-    stats = {OBS_STATE: _stats(states), OBS_ENV_STATE: _stats(env_states), ACTION: _stats(actions)}
+    stats = {OBS_STATE: minmax_stats(states), OBS_ENV_STATE: minmax_stats(env_states), ACTION: minmax_stats(actions)}
     cfg = DiffusionConfig(
         input_features={OBS_STATE: PolicyFeature(type=FeatureType.STATE, shape=(N_STATE,)),
                         OBS_ENV_STATE: PolicyFeature(type=FeatureType.ENV, shape=(N_ENV,))},

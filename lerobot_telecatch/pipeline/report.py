@@ -29,23 +29,13 @@ DIFFERENCES_FROM_PAPER = """\
 """
 
 
-def _pct(rate: dict) -> str:
-    return (f"{100 * rate['rate']:.1f} [{100 * rate['ci95_low']:.1f}, {100 * rate['ci95_high']:.1f}] "
-            f"({rate['successes']}/{rate['trials']})")
-
-
 def success_table(results: dict, paper: dict[str, dict[str, float]] | None = None) -> str:
-    """Rows = methods, columns = objects (success %), then the pooled mean with its CI and counts; the
+    """``eval-teleop``'s table (rows = methods, columns = objects, pooled mean with CI and counts), plus the
     paper's rows (labelled) for the objects it reports."""
-    methods = results["methods"]
-    if not methods:
-        return "(no methods evaluated)\n"
-    objects = list(next(iter(methods.values()))["objects"])
-    lines = ["| method | " + " | ".join(objects) + " | mean [95% CI] (successes/trials) |",
-             "|---" * (len(objects) + 2) + "|"]
-    for label, m in methods.items():
-        cells = [f"{100 * m['objects'][o]['rate']:.1f}" for o in objects]
-        lines.append(f"| {label} | " + " | ".join(cells) + f" | {_pct(m['mean'])} |")
+    from ..daim.eval_teleop import markdown_table
+
+    lines = markdown_table(results).rstrip("\n").split("\n")
+    objects = list(next(iter(results["methods"].values()))["objects"]) if results["methods"] else []
     for label, per_object in (paper or {}).items():
         cells = [f"{per_object[o]:.1f}" if o in per_object else "-" for o in objects]
         shown = [per_object[o] for o in objects if o in per_object]
@@ -67,25 +57,15 @@ def gain_line(results: dict, policy_label: str) -> str | None:
 
 
 def mse_table(report: dict) -> str:
-    policies = report["policies"]
-    objects = list(next(iter(policies.values()))["per_object"])
-    lines = ["| policy | UNet down_dims | params | " + " | ".join(objects) + " | mean |",
-             "|---" * (len(objects) + 4) + "|"]
-    for name, res in policies.items():
-        cells = [f"{res['per_object'][o]['noise_mse']:.4f}" for o in objects]
-        lines.append(f"| {name} | {tuple(res.get('down_dims', []))} | {res.get('n_params', 0) / 1e6:.2f}M | "
-                     + " | ".join(cells) + f" | {res['mean']['noise_mse']:.4f} |")
+    """``eval-mse``'s tables, then the paper's noise MSE for the same objects (labelled)."""
+    from ..policies.eval_mse import markdown_table
+
+    objects = list(next(iter(report["policies"].values()))["per_object"])
+    lines = [markdown_table(report), "*Paper* (noise MSE, epsilon prediction, Isaac Gym data):", "",
+             "| policy | " + " | ".join(objects) + " |", "|---" * (len(objects) + 1) + "|"]
     for name, per_object in paper_numbers.NOISE_MSE.items():
         cells = [f"{per_object[o]:.3f}" if o in per_object else "-" for o in objects]
-        lines.append(f"| *paper: {name}* | - | - | " + " | ".join(cells) + " | - |")
-    for metric, title in (("target_mse", "MSE of each UNet's own training target (the noise for epsilon "
-                                         "prediction, the clean chunk for sample prediction):"),
-                          ("action_mse", "Denoised-action MSE (a full 10-step DDIM sampling vs the executed "
-                                         "actions, action units):")):
-        lines += ["", title, "", "| policy | " + " | ".join(objects) + " | mean |", "|---" * (len(objects) + 2) + "|"]
-        for name, res in policies.items():
-            cells = [f"{res['per_object'][o].get(metric, float('nan')):.4f}" for o in objects]
-            lines.append(f"| {name} | " + " | ".join(cells) + f" | {res['mean'].get(metric, float('nan')):.4f} |")
+        lines.append(f"| *paper: {name}* | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 

@@ -8,6 +8,7 @@ import json
 import shutil
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from .config import PipelineConfig
@@ -54,20 +55,14 @@ def collect(cfg: PipelineConfig, hand: str, folder: Path) -> dict:
                          launch_mode=cfg.collect.launch_mode, progress=cfg.progress)
     parts = Path(f"{root}.parts")
     try:  # an interrupted collection with the same settings resumes; anything else starts again
-        run_collect(_with(ccfg, resume=parts.exists(), overwrite=not parts.exists()))
+        run_collect(replace(ccfg, resume=parts.exists(), overwrite=not parts.exists()))
     except ValueError as err:
         if "different settings" not in str(err):
             raise
-        run_collect(_with(ccfg, overwrite=True))
+        run_collect(replace(ccfg, overwrite=True))
     info = json.loads((root / "meta" / "info.json").read_text())
     return {"root": str(root), "repo_id": ccfg.repo_id, "episodes": info["total_episodes"],
             "frames": info["total_frames"], "splits": info.get("splits", {})}
-
-
-def _with(cfg, **changes):
-    from dataclasses import replace
-
-    return replace(cfg, **changes)
 
 
 def train_episodes(dataset_root: str | Path) -> list[int]:

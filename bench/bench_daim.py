@@ -1,12 +1,13 @@
 """DAIM's overhead on one action-chunk inference: the same random-weight LeRobot diffusion policy with and
 without DAIM attached, interleaved in the same process, one torch thread. Prints JSON (and writes it to --json).
 
-    .venv/bin/python bench/bench_daim.py [--reps 30] [--sizes tiny,default] [--json outputs/bench/daim.json]
+    .venv/bin/python bench/bench_daim.py [--reps 30] [--sizes dp_u3r,tiny,default] [--json outputs/bench/daim.json]
     .venv/bin/python bench/bench_daim.py --reps 3 --sizes tiny --hook-reps 100   # smoke test
 """
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import statistics
 import time
@@ -18,37 +19,58 @@ from lerobot_telecatch.daim.denoise_hook import (OBJECT_DYNAMICS_KEY, TELEOP_ACT
 from lerobot_telecatch.daim.schedule import DAIMConfig
 from lerobot_telecatch.daim.testing import tiny_diffusion_policy
 
-from _common import BenchRun, Figure, add_json_option
+from _common import REPO, BenchRun, Figure, add_json_option
 
 SIZES = {"tiny": (32, 64), "small": (128, 256, 512), "default": (512, 1024, 2048)}  # LeRobot's default UNet
 
 
+def _teleop_keys(batch: dict, g: torch.Generator) -> dict:
+    return {**batch, TELEOP_ACTION_KEY: torch.rand(1, 26, generator=g) * 2 - 1, TELEOP_VALID_KEY: torch.ones(1, 1),
+            OBJECT_DYNAMICS_KEY: torch.tensor([[0.1, 0.0, -0.5, 1.0, 0.0, 0.0]])}
+
+
+def interleaved(policy, batches: list[dict], reps: int, mixer: str) -> dict:
+    """Median ms of one chunk of ``policy`` and of a copy with the mixer attached (same weights), calls
+    alternating; the observation cycles through ``batches`` (distinct frames: a point-cloud policy encodes
+    them anew)."""
+    mixed = copy.deepcopy(policy)
+    attach_daim(mixed, DAIMConfig(mixer=mixer))
+    noise = torch.randn(1, policy.config.horizon, 26, generator=torch.Generator().manual_seed(1))
+    times = {"plain": [], "daim": []}
+    with torch.inference_mode():
+        for i in range(3 + reps):  # 3 warm-up rounds
+            batch = batches[i % len(batches)]
+            for name, pol in (("plain", policy), ("daim", mixed)):
+                t = time.perf_counter()
+                pol.predict_action_chunk(dict(batch), noise=noise)
+                if i >= 3:
+                    times[name].append(time.perf_counter() - t)
+    p, d = statistics.median(times["plain"]), statistics.median(times["daim"])
+    return {"mixer": mixer, "reps": reps, "denoise_steps": policy.config.num_inference_steps,
+            "plain_ms": round(1000 * p, 3), "daim_ms": round(1000 * d, 3),
+            "overhead_ms": round(1000 * (d - p), 3), "overhead_pct": round(100 * (d - p) / p, 2)}
+
+
 def bench(size: str, reps: int, mixer: str) -> dict:
+    """LeRobot's ``diffusion`` (stock sampling loop) with a UNet of ``SIZES[size]``."""
     policy = tiny_diffusion_policy(seed=0, down_dims=SIZES[size], horizon=16, n_action_steps=8,
                                    num_inference_steps=10)
     g = torch.Generator().manual_seed(0)
-    batch = {"observation.state": torch.randn(1, 2, 30, generator=g),
-             "observation.environment_state": torch.randn(1, 2, 31, generator=g),
-             TELEOP_ACTION_KEY: torch.rand(1, 26, generator=g) * 2 - 1, TELEOP_VALID_KEY: torch.ones(1, 1),
-             OBJECT_DYNAMICS_KEY: torch.tensor([[0.1, 0.0, -0.5, 1.0, 0.0, 0.0]])}
-    noise = torch.randn(1, 16, 26, generator=g)
-    plain, daim = [], []
-    for _ in range(3):  # warm-up
-        policy.predict_action_chunk(batch, noise=noise)
-    for _ in range(reps):
-        t = time.perf_counter()
-        policy.predict_action_chunk(batch, noise=noise)
-        plain.append(time.perf_counter() - t)
-        handle = attach_daim(policy, DAIMConfig(mixer=mixer))
-        t = time.perf_counter()
-        policy.predict_action_chunk(batch, noise=noise)
-        daim.append(time.perf_counter() - t)
-        handle.detach()
-        policy._daim_handle = None
-    p, d = statistics.median(plain), statistics.median(daim)
-    return {"size": size, "down_dims": SIZES[size], "mixer": mixer, "reps": reps, "denoise_steps": 10,
-            "plain_ms": round(1000 * p, 3), "daim_ms": round(1000 * d, 3),
-            "overhead_ms": round(1000 * (d - p), 3), "overhead_pct": round(100 * (d - p) / p, 2)}
+    batch = _teleop_keys({"observation.state": torch.randn(1, 2, 30, generator=g),
+                          "observation.environment_state": torch.randn(1, 2, 31, generator=g)}, g)
+    return {"size": size, "down_dims": SIZES[size], **interleaved(policy, [batch], reps, mixer)}
+
+
+def bench_shipped_dp_u3r(reps: int, mixer: str) -> dict:
+    """The shipped ``dp_u3r`` config on its packed fast sampling path, the policy the live loop runs; every
+    chunk gets two new clouds to encode (an offline chunk: the online one encodes one)."""
+    from lerobot_telecatch.policies.latency import distinct_inputs, make_policies, shipped_policy_fields
+
+    torch.manual_seed(0)
+    policy = make_policies(per_policy=shipped_policy_fields(REPO / "configs" / "policies"))["DP-U3R"]
+    g = torch.Generator().manual_seed(0)
+    batches = [_teleop_keys(b, g) for b in distinct_inputs(policy, n=4, seed=1)]
+    return {"size": "dp_u3r", "down_dims": list(policy.config.down_dims), **interleaved(policy, batches, reps, mixer)}
 
 
 def hook_cost_us(reps: int = 2000) -> float:
@@ -69,8 +91,9 @@ def hook_cost_us(reps: int = 2000) -> float:
         sched.context = handle.build_context(batch)
         sched.inner.num_inference_steps = 10
         sched.set_timesteps(10)
-        for sched.k in range(1, 11):
-            sched._mix(out)
+        sched.k = 0
+        for _ in range(10):
+            sched.after_step(out)
         times.append(time.perf_counter() - t)
     # subtract the bare scheduler's set_timesteps (also paid without DAIM)
     bare = []
@@ -82,8 +105,11 @@ def hook_cost_us(reps: int = 2000) -> float:
 
 
 def figures(out: dict) -> list[Figure]:
-    figs = [Figure(f"daim_overhead_pct_{r['size']}", f"DAIM overhead on one chunk, UNet {tuple(r['down_dims'])} "
-                   f"({r['reps']} reps, interleaved)", r["overhead_pct"], "%", "<= 3") for r in out["results"]]
+    def label(r: dict) -> str:
+        model = ("shipped DP-U3R, fast path" if r["size"] == "dp_u3r" else "LeRobot diffusion, stock loop")
+        return f"DAIM overhead on one chunk, {model}, UNet {tuple(r['down_dims'])} ({r['reps']} reps, interleaved)"
+
+    figs = [Figure(f"daim_overhead_pct_{r['size']}", label(r), r["overhead_pct"], "%", "<= 3") for r in out["results"]]
     return figs + [Figure("daim_hook_us_per_chunk", "DAIM hook alone per chunk (context, weights, 10 blends)",
                           out["hook_only_us_per_chunk"], "us")]
 
@@ -91,14 +117,16 @@ def figures(out: dict) -> list[Figure]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=30)
-    ap.add_argument("--sizes", default="tiny,small,default")
+    ap.add_argument("--sizes", default="dp_u3r,tiny,small,default",
+                    help="dp_u3r = the shipped DP-U3R on its fast path; the others: LeRobot diffusion UNet sizes")
     ap.add_argument("--mixer", default="daim")
     ap.add_argument("--hook-reps", type=int, default=2000, help="repetitions timing the hook alone")
     add_json_option(ap)
     args = ap.parse_args()
     bench_run = BenchRun()
     torch.set_num_threads(1)
-    rows = [bench(s, args.reps if s != "default" else max(5, args.reps // 3), args.mixer)
+    rows = [bench_shipped_dp_u3r(5 * args.reps, args.mixer) if s == "dp_u3r" else  # ~9 ms chunks: cheap
+            bench(s, args.reps if s != "default" else max(5, args.reps // 3), args.mixer)
             for s in args.sizes.split(",")]
     out = {"torch_threads": torch.get_num_threads(), "hook_only_us_per_chunk": hook_cost_us(args.hook_reps),
            "results": rows}

@@ -117,6 +117,11 @@ def figures(result: dict) -> list[Figure]:
                         fast["cpu_median_ms"], "ms")]
     figs += [Figure(f"policy_dpu3r_over_dp_{clock}", f"DP-U3R / DP chunk latency, same UNet (fast path, {clock})",
                     ratio[f"fast/{clock}_median_ms"], target="<= 1.2") for clock in ("wall", "cpu")]
+    # what a control loop pays: select_action on a stream of frames, the cloud of the previous frame
+    # already encoded (re-planning every tick costs this every tick)
+    figs += [Figure(f"policy_dpu3r_over_dp_online_{clock}",
+                    f"DP-U3R / DP chunk tick of select_action on a frame stream, same UNet (fast path, {clock})",
+                    ratio[f"online/{clock}_median_ms"], target="<= 1.2") for clock in ("wall", "cpu")]
     figs += [Figure(f"policy_{slug(name)}_train_samples_per_s",
                     f"{name} training samples/s (batch {result['train_batch']}, forward + backward + Adam)",
                     value, "samples/s") for name, value in result["train_samples_per_s"].items()]

@@ -40,7 +40,7 @@ BENCHES = {
     "input_pipeline": Bench("bench_input_pipeline.py", ["--policy", "dp_u3r"],
                             ["--policy", "dp_u3r", "--batch-size", "2", "--steps", "2", "--episodes", "4",
                              "--item-reads", "20"]),
-    "daim": Bench("bench_daim.py", [], ["--reps", "3", "--sizes", "tiny", "--hook-reps", "100"]),
+    "daim": Bench("bench_daim.py", [], ["--reps", "3", "--sizes", "dp_u3r,tiny", "--hook-reps", "100"]),
     "collect": Bench("bench_collect.py", ["--checkpoint", "lerobot_telecatch/checkpoints/expert_shadow"],
                      ["--checkpoint", "lerobot_telecatch/checkpoints/expert_shadow", "--objects", "ball",
                       "--episodes_per_object", "2", "--episode_steps", "20"]),

@@ -194,3 +194,45 @@ def test_filter_keeps_only_passing_trajectories_and_counts_discards(tmp_path, ex
         assert c["discarded"] >= n_fail_first and c["q_passed"] == c["kept"]
     assert col["counts"]["total"]["discarded"] > 0
     assert col["quality"] == {**col["quality"], "delta_m": delta, "filter_enabled": True}
+
+
+def test_lean_writer_settings_write_what_lerobots_writer_writes(tmp_path):
+    """The collector's shard writer skips no-op costs of LeRobot's ``save_episode`` (image embedding
+    without images, content fingerprints, dictionary pages for the cloud): the parquet tables and episode
+    stats must stay LeRobot's, and every patch must be undone afterwards."""
+    import contextlib
+
+    import pyarrow.parquet as pq
+    from datasets import arrow_dataset
+    from lerobot.datasets import dataset_writer
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from lerobot_telecatch.expert.dataset_schema import dataset_features, make_frame
+    from lerobot_telecatch.expert.shards import lean_lerobot_writer
+
+    features = dataset_features([f"q{i}" for i in range(5)], [f"a{i}" for i in range(4)], n_points=40)
+    rng = np.random.default_rng(3)
+    episodes = [[(dict(agent_pos=rng.normal(size=5), environment_state=rng.normal(size=31),
+                       point_cloud=rng.normal(size=(40, 3))), rng.normal(size=4)) for _ in range(n)] for n in (7, 5)]
+    originals = (arrow_dataset.generate_fingerprint, dataset_writer.embed_images, dataset_writer.pq)
+
+    def write(root: Path, lean: bool) -> Path:
+        with lean_lerobot_writer(features) if lean else contextlib.nullcontext():
+            if lean:
+                assert (arrow_dataset.generate_fingerprint, dataset_writer.embed_images, dataset_writer.pq) != originals
+            ds = LeRobotDataset.create("test/lean", fps=60, features=features, root=root, use_videos=False)
+            for frames in episodes:
+                for t, (obs, action) in enumerate(frames):
+                    ds.add_frame(make_frame(obs, action, 0.5 * t, False, t == len(frames) - 1, 0, "catch"))
+                ds.save_episode()
+            ds.finalize()
+        return root
+
+    plain, lean = write(tmp_path / "plain", False), write(tmp_path / "lean", True)
+    assert (arrow_dataset.generate_fingerprint, dataset_writer.embed_images, dataset_writer.pq) == originals
+    files = sorted(p.relative_to(plain) for p in (plain / "data").rglob("*.parquet"))
+    assert files and files == sorted(p.relative_to(lean) for p in (lean / "data").rglob("*.parquet"))
+    for f in files:
+        assert pq.read_table(plain / f).equals(pq.read_table(lean / f))
+        assert pq.ParquetFile(lean / f).num_row_groups == pq.ParquetFile(plain / f).num_row_groups
+    assert json.loads((plain / "meta" / "stats.json").read_text()) == json.loads((lean / "meta" / "stats.json").read_text())

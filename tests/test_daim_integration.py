@@ -134,7 +134,74 @@ def test_live_loop_records_shared_autonomy_dataset(tiny_checkpoint, tmp_path):
         clock.wait()
         t[0] += work
     clock.wait()
-    assert clock.missed == 1 and clock.ticks == 5
+    assert clock.missed == 1 and clock.ticks == 5 and clock.deadlines == 4
+    t[0] += 1.0            # an episode reset: not a control tick
+    clock.restart()
+    clock.wait()
+    t[0] += 0.001
+    clock.wait()
+    assert clock.missed == 1 and clock.deadlines == 5 and clock.missed_fraction == 0.2
+    work = clock.work_ms()  # the reset (1 s) is not a tick's work
+    assert work["max"] == pytest.approx(50.0) and work["p50"] == pytest.approx(1.0) and len(clock.work_s) == 5
+
+
+def _recorded_actions(env):
+    """Wrap env.step so the executed actions are kept, in the order they reach the simulator (a new
+    list each call: an earlier wrapper is removed first)."""
+    env.__dict__.pop("step", None)
+    actions, step = [], env.step
+
+    def recording_step(action):
+        actions.append(np.asarray(action, dtype=np.float64).copy())
+        return step(action)
+
+    env.step = recording_step
+    return actions
+
+
+def test_pipelined_live_loop_executes_the_delayed_schedule_of_eval_teleop(tiny_checkpoint, tmp_path):
+    """``telecatch teleop`` with the policy in a worker process (async_inference) executes, tick for tick,
+    the actions ``eval-teleop --policy_delay_ticks=1`` computes in one process for the same seed."""
+    from lerobot_telecatch.daim.denoise_hook import attach_daim
+    from lerobot_telecatch.daim.eval_teleop import EvalTeleopConfig, load_policy, make_env, run_episode
+    from lerobot_telecatch.daim.live import TeleopConfig, run
+    from lerobot_telecatch.daim.schedule import DAIMConfig
+
+    cfg = TeleopConfig(operator="expert", policy_path=tiny_checkpoint, episodes=1, episode_length=12, seed=5,
+                       realtime=False, async_inference=True, out=str(tmp_path / "live"))
+    assert run(cfg) == 0
+    summary = json.loads((tmp_path / "live" / "summary.json").read_text())
+    assert summary["async_inference"] is True and summary["deadlines"] == 11
+    live = np.array([json.loads(x)["action"] for x in (tmp_path / "live" / "frames.jsonl").read_text().splitlines()])
+
+    lp = load_policy("dp", tiny_checkpoint, n_action_steps=2)
+    attach_daim(lp.policy, DAIMConfig(mixer="daim"), preprocessor=lp.preprocessor)
+    env = make_env(EvalTeleopConfig(operator="expert", episode_length=12), "ball", drives=False, point_cloud=False)
+    delayed = _recorded_actions(env)
+    run_episode(env, 5, lp, delay_ticks=1)
+    same_tick = _recorded_actions(env)
+    run_episode(env, 5, lp, delay_ticks=0)
+    assert live.shape == (12, 26)
+    np.testing.assert_allclose(live, np.array(delayed), atol=1e-4)  # frames.jsonl rounds to 4 decimals
+    assert np.abs(np.array(same_tick[1:]) - np.array(delayed[1:])).max() > 1e-3  # the schedule matters
+
+
+def test_lookahead_plan_executes_each_plan_one_tick_later():
+    from lerobot_telecatch.daim.eval_teleop import LookaheadPlan
+
+    plan = LookaheadPlan()
+    # plans made on obs_0, obs_1, obs_2: (action for that tick, action for the tick after)
+    executed = [plan.action(np.array([10.0 * t]), np.array([10.0 * t + 1])) for t in range(3)]
+    assert [float(a[0]) for a in executed] == [0.0, 1.0, 11.0]
+    plan.reset()
+    assert float(plan.action(np.array([5.0]), np.array([6.0]))[0]) == 5.0
+
+
+def test_policy_worker_reports_a_bad_checkpoint(tmp_path):
+    from lerobot_telecatch.daim.policy_worker import PolicyWorker, PolicyWorkerError
+
+    with pytest.raises(PolicyWorkerError, match="policy worker failed"):
+        PolicyWorker(str(tmp_path / "missing_checkpoint"))
 
 
 def test_eval_episode_is_reproducible_whatever_ran_before(tiny_checkpoint):

@@ -207,6 +207,40 @@ def test_fast_path_uses_a_wrapped_schedulers_step():
     torch.testing.assert_close(fast, ref, rtol=0, atol=ATOL)
 
 
+def test_daim_mixes_on_the_fast_path_as_on_the_stock_path():
+    """With DAIM attached, dp_u3r's packed sampler runs the inner DDIM steps itself and mixes after each
+    one (``MixingScheduler.after_step``): same chunk and alpha trace as the scheduler.step path, and the
+    diffusers step is not called."""
+    from lerobot_telecatch.daim.denoise_hook import (OBJECT_DYNAMICS_KEY, TELEOP_ACTION_KEY, TELEOP_VALID_KEY,
+                                                     attach_daim)
+    from lerobot_telecatch.daim.schedule import DAIMConfig
+
+    torch.manual_seed(0)
+    shipped = shipped_policy_fields(CONFIG_DIR)
+    stock = make_policies(per_policy=shipped, fast_inference=False)["DP-U3R"]
+    fast = make_policies(per_policy=shipped)["DP-U3R"]
+    fast.load_state_dict(stock.state_dict())
+    batch = chunk_inputs(fast, batch_size=2, seed=1)
+    batch[TELEOP_ACTION_KEY] = torch.rand(2, 26, generator=torch.Generator().manual_seed(3)) * 2 - 1
+    batch[TELEOP_VALID_KEY] = torch.ones(2, 1)
+    batch[OBJECT_DYNAMICS_KEY] = torch.tensor([[0.0, 0.0, -0.05, 0.0, 0.0, 0.0], [0.0, 0.0, -3.0, 0.0, 0.0, 0.0]])
+    noise = torch.randn(2, fast.config.horizon, 26, generator=torch.Generator().manual_seed(2))
+    chunks, traces = [], []
+    for pol in (stock, fast):
+        handle = attach_daim(pol, DAIMConfig(mixer="daim"))
+        steps = {"n": 0}
+        inner_step = handle.scheduler.inner.step
+        handle.scheduler.inner.step = lambda *a, **k: (steps.__setitem__("n", steps["n"] + 1), inner_step(*a, **k))[1]
+        with torch.inference_mode():
+            chunks.append(pol.predict_action_chunk(dict(batch), noise=noise))
+        traces.append(torch.stack(handle.alpha_trace))
+        handle.scheduler.inner.step = inner_step
+        assert steps["n"] == (10 if pol is stock else 0)
+    torch.testing.assert_close(chunks[1], chunks[0], rtol=0, atol=ATOL)
+    assert torch.equal(traces[0], traces[1]) and traces[0].shape == (10, 2)
+    assert float(traces[0][-1, 0]) > 0.5 > float(traces[0][-1, 1])  # slow object: mixed; fast one: ~policy
+
+
 def test_time_major_threshold_does_not_change_results(monkeypatch):
     torch.manual_seed(0)
     model = _unet_model(down_dims=(32, 64))

@@ -24,11 +24,13 @@ from the policy's preprocessor stats with ``action_normalizer_from_processor``).
 """
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from dataclasses import dataclass
 from typing import Callable
 
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -52,6 +54,12 @@ class MixContext:
     u: Tensor            # (B,) dynamic factor (Eq. 14)
 
 
+@functools.lru_cache(maxsize=16)
+def _cosine_ramps(n_steps: int, dtype: torch.dtype, device: torch.device) -> Tensor:
+    """(K,) ``cosine_ramp(k, K)`` for k = 1..K (read-only: shared between chunks)."""
+    return torch.tensor([cosine_ramp(k, n_steps) for k in range(1, n_steps + 1)], dtype=dtype, device=device)
+
+
 class MixingScheduler:
     """Proxy around a diffusers scheduler that blends each step's output toward a reference.
 
@@ -65,26 +73,32 @@ class MixingScheduler:
         self.context: MixContext | None = None
         self.k = 0                     # denoising steps performed since set_timesteps
         self.n_steps = 0               # K
-        self.alpha_trace: list[Tensor] = []  # weight applied after each step of the last chunk, (B,) each
         self._inject_after: int | None = None
         self._inject_t: int | None = None
-        self._weights: Tensor | None = None
+        self._weights: Tensor | None = None  # (K, B, 1, 1) this chunk's weight after each step
         self._any_weight = False
 
     def __getattr__(self, name):  # only reached for names this proxy does not define
         return getattr(self.inner, name)
 
+    @property
+    def alpha_trace(self) -> list[Tensor]:
+        """The weight applied after each step of the current / last chunk so far: k tensors of shape (B,)."""
+        if self._weights is None:
+            return []
+        return list(self._weights[: self.k, :, 0, 0])
+
     def set_timesteps(self, num_inference_steps, *args, **kwargs):
-        self.inner.set_timesteps(num_inference_steps, *args, **kwargs)
+        if args or kwargs or getattr(self.inner, "num_inference_steps", None) != num_inference_steps:
+            self.inner.set_timesteps(num_inference_steps, *args, **kwargs)  # (the same n: already set)
         self.k = 0
         self.n_steps = len(self.inner.timesteps)
-        self.alpha_trace = []
         self._weights = None
-        if self.context is not None and self.cfg.mixer != "forward_diffuse":
-            # every step's weight at once: (K, B, 1, 1), so each step costs two multiply-adds
-            w = torch.stack([self.weight(k) for k in range(1, self.n_steps + 1)])
+        self._any_weight = False
+        if self.context is not None:
+            w = self.weights()  # every step's weight at once, so each step costs one lerp
             self._weights = w[:, :, None, None]
-            self._any_weight = bool((w > 0).any())
+            self._any_weight = self.cfg.mixer != "forward_diffuse" and bool(w.any())  # weights are >= 0
         self._plan_forward_diffusion()
 
     def _plan_forward_diffusion(self) -> None:
@@ -100,50 +114,55 @@ class MixingScheduler:
                 self._inject_after, self._inject_t = i, t  # after step k = i the sample sits at timestep ts[i]
                 return
 
-    def weight(self, k: int) -> Tensor:
-        """(B,) weight of the reference after step k for the configured mixer (0 where invalid)."""
-        ctx, cfg = self.context, self.cfg
-        zeros = torch.zeros_like(ctx.a_max)
+    def weights(self) -> Tensor:
+        """(K, B) weight of the reference after steps k = 1..K for the configured mixer (0 where invalid)."""
+        ctx, cfg, n = self.context, self.cfg, self.n_steps
+        dtype, device = ctx.a_max.dtype, ctx.a_max.device
         if cfg.mixer in ("none", "forward_diffuse"):
-            w = zeros
-        elif cfg.mixer == "teleop":
-            w = torch.ones_like(ctx.a_max)
-        elif cfg.mixer == "switch":
-            late = (k / self.n_steps) > cfg.switch_step_fraction
-            w = (ctx.u < cfg.switch_u).to(ctx.a_max.dtype) * float(late)
-        else:  # daim, Eq. 12
-            w = ctx.a_max * cosine_ramp(k, self.n_steps)
-        return torch.where(ctx.valid, w, zeros)
+            return torch.zeros(n, ctx.a_max.shape[0], dtype=dtype, device=device)
+        on = ctx.valid.to(dtype)                       # (B,) 1 where the reference is usable
+        if cfg.mixer == "teleop":
+            return on.expand(n, -1).clone()
+        if cfg.mixer == "switch":
+            late = torch.tensor([float(k / n > cfg.switch_step_fraction) for k in range(1, n + 1)], dtype=dtype)
+            return torch.outer(late.to(device), on * (ctx.u < cfg.switch_u).to(dtype))
+        return torch.outer(_cosine_ramps(n, dtype, device), on * ctx.a_max)  # daim, Eq. 12
+
+    def weight(self, k: int) -> Tensor:
+        """(B,) weight of the reference after step k (1..K)."""
+        return self.weights()[k - 1]
 
     def step(self, model_output, timestep, sample, *args, **kwargs):
         out = self.inner.step(model_output, timestep, sample, *args, **kwargs)
         if self.context is None:
             return out
-        self.k += 1
         as_tuple = isinstance(out, tuple)
-        x_hat = out[0] if as_tuple else out.prev_sample
-        mixed = self._mix(x_hat)
+        mixed = self.after_step(out[0] if as_tuple else out.prev_sample)
         if as_tuple:
             return (mixed, *out[1:])
         out.prev_sample = mixed
         return out
 
-    def _mix(self, x_hat: Tensor) -> Tensor:
+    def after_step(self, x_hat: Tensor) -> Tensor:
+        """x~_k from the step's x^_k (Eq. 11); a pass-through outside a mixing context. The packed fast
+        sampler (``policies/fast_unet.py``) runs the inner scheduler's DDIM steps itself and calls this
+        after each one, so DAIM costs the same on either sampling path."""
+        if self.context is None:
+            return x_hat
+        self.k += 1
         ctx = self.context
         if self.cfg.mixer == "forward_diffuse":
-            self.alpha_trace.append(torch.zeros_like(ctx.a_max))
             if self.k == self._inject_after and bool(ctx.valid.any()):
                 t = torch.full((x_hat.shape[0],), self._inject_t, dtype=torch.long, device=x_hat.device)
                 ref = ctx.x_ref.to(x_hat.dtype).expand_as(x_hat)
                 noised = self.inner.add_noise(ref, torch.randn_like(ref), t)
                 return torch.where(ctx.valid[:, None, None], noised, x_hat)
             return x_hat
-        a = self._weights[self.k - 1]
-        self.alpha_trace.append(a[:, 0, 0])
         if not self._any_weight:
             return x_hat
-        # Eq. 11 in convex form: exact x^ where a = 0 (the reference is finite: zeros where invalid)
-        return (1.0 - a) * x_hat + a * ctx.x_ref
+        # Eq. 11, x^ + a (x_ref - x^), as a lerp: exactly x^ where a = 0 and exactly x_ref where a = 1
+        # (the reference is finite: zeros where invalid)
+        return torch.lerp(x_hat, ctx.x_ref, self._weights[self.k - 1])  # (B, H, A), (B, 1, A), (B, 1, 1)
 
 
 # ---- action normalisation (the reference must live where the policy denoises) ----------------------
@@ -226,7 +245,8 @@ class DAIMHandle:
     @property
     def last_alpha(self) -> Tensor | None:
         """(B,) weight applied at the last denoising step of the last chunk (what the executed action saw)."""
-        return self.scheduler.alpha_trace[-1] if self.scheduler.alpha_trace else None
+        sched = self.scheduler
+        return sched._weights[sched.k - 1, :, 0, 0] if sched._weights is not None and sched.k else None
 
     def detach(self) -> None:
         self.model.noise_scheduler = self.scheduler.inner
@@ -241,28 +261,33 @@ class DAIMHandle:
                              "(attach an operator to the env)", TELEOP_ACTION_KEY)
                 self._warned_missing = True
             return None
-        ref = torch.as_tensor(batch[TELEOP_ACTION_KEY]).float()
-        if ref.ndim == 3:  # (B, n_obs_steps, A): the newest
-            ref = ref[:, -1]
-        valid = torch.isfinite(ref).all(dim=-1)
+        # the per-element bookkeeping in numpy (a handful of values: numpy's per-call cost is a fraction of
+        # torch's); only the reference itself is normalised with torch, on the batch's device
+        ref_t = torch.as_tensor(batch[TELEOP_ACTION_KEY])
+        if ref_t.ndim == 3:  # (B, n_obs_steps, A): the newest
+            ref_t = ref_t[:, -1]
+        device = ref_t.device
+        ref = _as_numpy(ref_t, np.float32)                                 # (B, A)
+        valid = np.isfinite(ref).all(axis=-1)                              # (B,)
         if TELEOP_VALID_KEY in batch:
-            flag = torch.as_tensor(batch[TELEOP_VALID_KEY]).reshape(ref.shape[0], -1)[:, -1]
-            valid = valid & (flag > 0.5)
-        ref = torch.where(valid[:, None], ref, torch.zeros_like(ref))
-        x_ref = self.action_normalizer(ref)[:, None, :]
+            valid &= _as_numpy(batch[TELEOP_VALID_KEY], np.float64).reshape(ref.shape[0], -1)[:, -1] > 0.5
+        ref = np.where(valid[:, None], ref, np.float32(0.0))
+        x_ref = self.action_normalizer(_to_device(torch.from_numpy(ref), device))[:, None, :]
         if OBJECT_DYNAMICS_KEY in batch:
-            dyn = torch.as_tensor(batch[OBJECT_DYNAMICS_KEY]).reshape(ref.shape[0], -1)[:, -6:].double()
-            lin, ang = dyn[:, :3].norm(dim=-1), dyn[:, 3:6].norm(dim=-1)
+            dyn = _as_numpy(batch[OBJECT_DYNAMICS_KEY], np.float64).reshape(ref.shape[0], -1)[:, -6:]
+            speeds = np.sqrt(np.square(dyn).reshape(-1, 2, 3).sum(axis=-1))  # (B, 2): |v| m/s, |w| rad/s
         elif self.cfg.mixer in ("daim", "switch"):
             raise KeyError(f"the {self.cfg.mixer!r} mixer needs the object's velocity under {OBJECT_DYNAMICS_KEY!r} "
                            "(operator_wrapper adds it; dynamics_source='estimate' when the state is not privileged)")
         else:
-            lin = ang = torch.zeros(ref.shape[0], dtype=torch.float64)
+            speeds = np.zeros((ref.shape[0], 2))
         cfg = self.cfg
-        u = cfg.beta_v * lin / cfg.v0 + cfg.beta_w * ang / cfg.w0        # Eq. 14
-        a_max = torch.sigmoid(cfg.u0 - u)                                # Eq. 13
-        a_max = torch.where(torch.isfinite(a_max), a_max, torch.zeros_like(a_max))  # unknown dynamics: policy
-        return MixContext(x_ref=x_ref, valid=valid, a_max=a_max.float().to(ref.device), u=u.float().to(ref.device))
+        u = speeds[:, 0] * (cfg.beta_v / cfg.v0) + speeds[:, 1] * (cfg.beta_w / cfg.w0)   # Eq. 14
+        a_max = 1.0 / (1.0 + np.exp(np.minimum(u - cfg.u0, 700.0)))     # Eq. 13: sigmoid(u0 - u), no overflow
+        a_max = np.where(np.isnan(a_max), 0.0, a_max)                      # unknown dynamics: the policy alone
+        return MixContext(x_ref=x_ref, valid=_to_device(torch.from_numpy(valid), device),
+                          a_max=_to_device(torch.from_numpy(a_max.astype(np.float32)), device),
+                          u=_to_device(torch.from_numpy(u.astype(np.float32)), device))
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict, noise: Tensor | None = None, **kwargs) -> Tensor:
@@ -270,8 +295,6 @@ class DAIMHandle:
         self.scheduler.context = ctx
         self.last_valid = None if ctx is None else ctx.valid
         self.last_a_max = None if ctx is None else ctx.a_max
-        if ctx is None:
-            self.scheduler.alpha_trace = []
         try:
             return self._orig_predict(batch, noise=noise, **kwargs)
         finally:
@@ -297,6 +320,17 @@ class DAIMHandle:
                                               and (now.shape != was.shape or bool((now != was).any()))):
             queues[ACTION_KEY].clear()
             self.n_flushes += 1
+
+
+def _as_numpy(x, dtype) -> np.ndarray:
+    """A batch entry (tensor on any device, array or list) as a numpy array of ``dtype`` (read it only)."""
+    if isinstance(x, Tensor):
+        x = x.detach().cpu().numpy()
+    return np.asarray(x, dtype=dtype)
+
+
+def _to_device(x: Tensor, device: torch.device) -> Tensor:
+    return x if device.type == "cpu" else x.to(device)
 
 
 def _batch_validity(batch: dict) -> Tensor | None:

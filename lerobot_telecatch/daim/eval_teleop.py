@@ -51,6 +51,9 @@ class EvalTeleopConfig:
     # fresh at every step); None = the checkpoint's (8). With 8, Tele-Catch(DP-U3R) fell from 69% to
     # 31% on the novice table (BENCHMARKS.md, session 2).
     n_action_steps: int | None = 1
+    # 1 = the live loop's pipelined schedule (``LookaheadPlan``): the chunk planned on tick t's
+    # observation drives tick t + 1 (re-planning every tick). 0 = plan and act on the same observation.
+    policy_delay_ticks: int = 0
     device: str = "cpu"
     out: str = "outputs/eval_teleop"
     plot: bool = True
@@ -93,17 +96,70 @@ def load_policy(name: str, path: str, device: str = "cpu", n_action_steps: int |
     return LoadedPolicy(name, policy, pre, post, "observation.point_cloud" in cfg.input_features)
 
 
+def _policy_batch(lp: LoadedPolicy, obs: dict) -> dict:
+    from lerobot.envs.utils import preprocess_observation
+
+    return lp.preprocessor(preprocess_observation({k: np.asarray(v)[None] for k, v in obs.items()}))
+
+
 def policy_step(lp: LoadedPolicy, obs: dict) -> np.ndarray:
     """One env observation (unbatched) -> one env action, through LeRobot's processors."""
     import torch
-    from lerobot.envs.utils import preprocess_observation
 
-    batch = preprocess_observation({k: np.asarray(v)[None] for k, v in obs.items()})
-    batch = lp.preprocessor(batch)
     with torch.no_grad():
-        action = lp.policy.select_action(batch)
+        action = lp.policy.select_action(_policy_batch(lp, obs))
     action = lp.postprocessor(action)
     return np.asarray(action.detach().cpu().numpy()[0], dtype=np.float64)
+
+
+def plan_now_and_next(lp: LoadedPolicy, obs: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Plan a fresh chunk on ``obs`` and return its actions for this tick and the next, in env units.
+
+    The policy must keep >= 2 actions per chunk (``n_action_steps >= 2``); the rest of the chunk is
+    dropped, so every call re-plans. This is what a pipelined controller needs: the chunk planned on
+    the observation of tick t is executed from tick t + 1, at its own time index (see ``LookaheadPlan``).
+    """
+    import torch
+
+    from lerobot.utils.constants import ACTION
+
+    if lp.policy.config.n_action_steps < 2:
+        raise ValueError(f"plan_now_and_next needs n_action_steps >= 2, the policy keeps "
+                         f"{lp.policy.config.n_action_steps}: load it with n_action_steps=2")
+    queue = lp.policy._queues[ACTION]
+    queue.clear()  # re-plan on this observation whatever is left of the last chunk
+    with torch.no_grad():
+        now = lp.policy.select_action(_policy_batch(lp, obs))  # (1, A) normalised
+        upcoming = queue.popleft()                            # (1, A) the chunk's action for tick t + 1
+    queue.clear()
+    both = lp.postprocessor(torch.cat([now, upcoming]))       # (2, A) env units
+    both = np.asarray(both.detach().cpu().numpy(), dtype=np.float64)
+    return both[0], both[1]
+
+
+class LookaheadPlan:
+    """The action schedule of a controller whose inference runs one tick behind the simulation.
+
+    At tick t the plan on obs_t is computed *while* the sim executes tick t's action, so that action
+    comes from the plan on obs_{t-1}, taken at its index for tick t (the chunk's second action): the
+    observation-to-action delay is one control period and the action is the one planned for that time.
+    Tick 0 has no earlier plan; it executes the first action of the plan on obs_0, made before the clock
+    starts. ``eval-teleop --policy_delay_ticks=1`` runs this schedule synchronously (reproducible tables);
+    ``telecatch teleop --async_inference`` runs it with the policy in another process (real time). Both
+    call the policy on obs_0, obs_1, ... in the same order, so with the same seeds they give the same actions.
+    """
+
+    def __init__(self):
+        self.upcoming: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self.upcoming = None
+
+    def action(self, planned_now: np.ndarray, planned_next: np.ndarray) -> np.ndarray:
+        """Given the plan on this tick's observation, the action to execute at this tick."""
+        act = planned_now if self.upcoming is None else self.upcoming
+        self.upcoming = planned_next
+        return act
 
 
 # ---- episodes ----------------------------------------------------------------------------------------
@@ -161,20 +217,27 @@ def baseline_policy(key: str, env):
     raise ValueError(f"unknown baseline {key!r}; expected one of {sorted(BASELINE_LABELS)}")
 
 
-def run_episode(env, seed: int, lp: LoadedPolicy | None, baseline=None, record: bool = False) -> dict:
+def run_episode(env, seed: int, lp: LoadedPolicy | None, baseline=None, record: bool = False,
+                delay_ticks: int = 0) -> dict:
     """One seeded episode. Driver: ``lp`` (policy, with whatever mixer is attached), else ``baseline``
     (``policy(env, obs, step)``), else the env's operator (``operator_drives``; the zero action is
-    replaced by the operator's reference). ``record``: the rendered frames under ``frames``."""
+    replaced by the operator's reference). ``record``: the rendered frames under ``frames``.
+    ``delay_ticks=1``: the policy's actions follow ``LookaheadPlan`` (the live loop's async schedule)."""
     import torch
 
+    if delay_ticks not in (0, 1):
+        raise ValueError(f"delay_ticks must be 0 or 1, got {delay_ticks!r}")
     obs, _ = env.reset(seed=seed)
     if lp is not None:
         lp.policy.reset()
         torch.manual_seed(seed)  # the diffusion prior noise: the same episode gives the same actions in any run
+    lookahead = LookaheadPlan() if delay_ticks else None
     alphas, info, done, step = [], {}, False, 0
     frames = [env.render()] if record else []
     while not done:
-        if lp is not None:
+        if lp is not None and lookahead is not None:
+            action = lookahead.action(*plan_now_and_next(lp, obs))
+        elif lp is not None:
             action = policy_step(lp, obs)
         elif baseline is not None:
             action = baseline(env.unwrapped, obs, step)
@@ -203,7 +266,10 @@ def evaluate(cfg: EvalTeleopConfig) -> dict:
     from tqdm import tqdm
 
     objects = resolve_objects(cfg.objects)
-    loaded = {n: load_policy(n, p, cfg.device, cfg.n_action_steps) for n, p in cfg.policies.items()}
+    if cfg.policy_delay_ticks not in (0, 1):
+        raise ValueError(f"policy_delay_ticks must be 0 or 1, got {cfg.policy_delay_ticks!r}")
+    n_action_steps = 2 if cfg.policy_delay_ticks else cfg.n_action_steps  # the delayed schedule re-plans every tick
+    loaded = {n: load_policy(n, p, cfg.device, n_action_steps) for n, p in cfg.policies.items()}
     results: dict = {"config": {k: v for k, v in vars(cfg).items()}, "methods": {}}
     methods = build_methods(cfg)
     bar = tqdm(total=len(methods) * len(objects) * cfg.trials, desc="eval-teleop", disable=not cfg.progress)
@@ -220,7 +286,8 @@ def evaluate(cfg: EvalTeleopConfig) -> dict:
             baseline = baseline_policy(method.baseline, env) if method.baseline else None
             outcomes = []
             for k in range(cfg.trials):
-                outcomes.append(run_episode(env, episode_seed(cfg, oi, k), lp, baseline))
+                outcomes.append(run_episode(env, episode_seed(cfg, oi, k), lp, baseline,
+                                            delay_ticks=cfg.policy_delay_ticks))
                 bar.update()
             env.close()
             wins = sum(o["success"] for o in outcomes)
@@ -277,6 +344,9 @@ def run(cfg: EvalTeleopConfig) -> int:
     table = markdown_table(results)
     header = (f"# Teleoperation success ({cfg.hand}, operator `{cfg.operator}`, {cfg.trials} trials per object, "
               f"launch `{cfg.launch_mode}`)\n\nCells: success rate (%). Mean: pooled over objects, Wilson 95% CI.\n\n")
+    if cfg.policy_delay_ticks:
+        header += ("Policies act one tick late (`policy_delay_ticks=1`: the chunk planned on a tick's observation "
+                   "drives the next tick, as in the live loop's async inference).\n\n")
     (out / "results.md").write_text(header + table)
     if cfg.plot and results["methods"]:
         plot(results, out / "results.png")

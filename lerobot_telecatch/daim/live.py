@@ -5,11 +5,18 @@ run the policy with DAIM in its denoising loop (or, without a policy, execute th
 sim, sleep to the next deadline. Per frame it logs x_ref, the executed action, alpha and the glove
 validity (``frames.jsonl``), counts missed deadlines, and can record the episodes as a LeRobotDataset of
 shared-autonomy demonstrations (the reference is stored as ``teleop.action``, never ``observation.*``).
+
+``async_inference`` (the default with a policy): the policy runs in a second process (``PolicyWorker``)
+on the tick's observation while this process steps the sim, and its plan drives the next tick at the
+chunk's time index for that tick (``LookaheadPlan``; ``eval-teleop --policy_delay_ticks=1`` evaluates the
+same schedule). A tick then costs max(sim, policy) instead of their sum. ``async_inference=False`` plans
+and acts on the same observation in this process (``n_action_steps`` actions per chunk).
 """
 from __future__ import annotations
 
 import json
 import logging
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,7 +39,11 @@ class TeleopConfig:
     mixer: str = "daim"
     beta_v: float = 10.0
     beta_w: float = 0.1
-    n_action_steps: int | None = None
+    n_action_steps: int | None = None  # synchronous mode only: actions per chunk (None = the checkpoint's)
+    async_inference: bool = True     # the policy in a second process, one tick ahead (re-plans every tick)
+    torch_threads: int = 1           # the policy's intra-op threads (batch-1 chunks are slower with more)
+    pin_cores: bool = False          # async, >= 2 cores: the policy on the last core, this loop on the others
+                                     # (no measurable effect on this 2-core VM, BENCHMARKS.md)
     episodes: int = 1
     episode_length: int = 50
     seed: int = 0
@@ -58,20 +69,33 @@ def dataset_features(env) -> dict:
 
 
 class DeadlineClock:
-    """Fixed-rate ticks on the monotonic clock; counts ticks whose work overran the period."""
+    """Fixed-rate ticks on the monotonic clock; counts ticks whose work overran the period.
+
+    ``restart()`` (the start of an episode) forgets the schedule: the reset and the first plan are the
+    episode's set-up, not a control tick. ``deadlines`` counts the waits that had a deadline to meet."""
 
     def __init__(self, fps: float, realtime: bool = True, clock=time.monotonic, sleep=time.sleep):
         self.period, self.realtime, self.clock, self.sleep = 1.0 / fps, realtime, clock, sleep
         self.next = None
         self.ticks = 0
+        self.deadlines = 0
         self.missed = 0
+        self.work_s: list[float] = []  # per tick with a deadline: time from its start to the next wait()
+        self._started = None
+
+    def restart(self) -> None:
+        self.next = self._started = None
 
     def wait(self) -> None:
         now = self.clock()
+        self.ticks += 1
+        if self._started is not None:
+            self.work_s.append(now - self._started)
         if self.next is None:
             self.next = now + self.period
-            self.ticks += 1
+            self._started = now
             return
+        self.deadlines += 1
         if now > self.next:
             self.missed += 1
             self.next = now + self.period  # do not try to catch up: the next tick starts now
@@ -79,31 +103,124 @@ class DeadlineClock:
             if self.realtime:
                 self.sleep(self.next - now)
             self.next += self.period
-        self.ticks += 1
+        self._started = self.clock()
 
     @property
     def missed_fraction(self) -> float:
-        return self.missed / max(self.ticks - 1, 1)
+        return self.missed / max(self.deadlines, 1)
+
+    def work_ms(self) -> dict:
+        """Percentiles of the per-tick work (ms): what a tick needs, whatever the deadline did."""
+        if not self.work_s:
+            return {}
+        work = np.asarray(self.work_s) * 1e3
+        return {**{f"p{q}": round(float(np.percentile(work, q)), 2) for q in (50, 90, 99)},
+                "max": round(float(work.max()), 2), "period": round(self.period * 1e3, 2)}
+
+
+class _InProcessController:
+    """Plan and act on the same observation, in this process (``async_inference=False``)."""
+
+    def __init__(self, cfg: TeleopConfig):
+        import torch
+
+        from .denoise_hook import attach_daim
+        from .eval_teleop import load_policy
+
+        torch.set_num_threads(cfg.torch_threads)
+        self.lp = load_policy("policy", cfg.policy_path, n_action_steps=cfg.n_action_steps)
+        self.handle = attach_daim(self.lp.policy, _daim_config(cfg), preprocessor=self.lp.preprocessor)
+        self.needs_point_cloud = self.lp.needs_point_cloud
+
+    def start_episode(self, seed: int, obs: dict) -> None:
+        import torch
+
+        self.lp.policy.reset()
+        torch.manual_seed(seed)
+
+    def act(self, obs: dict) -> tuple[np.ndarray, float]:
+        from .eval_teleop import policy_step
+
+        action = policy_step(self.lp, obs)
+        alpha = self.handle.last_alpha
+        return action, (float(alpha[0]) if alpha is not None else 0.0)
+
+    def end_episode(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+class _PipelinedController:
+    """The policy in a ``PolicyWorker`` process, one tick ahead (``LookaheadPlan``'s schedule)."""
+
+    def __init__(self, cfg: TeleopConfig):
+        from .policy_worker import PolicyWorker
+
+        if cfg.n_action_steps not in (None, 1):
+            raise ValueError(f"n_action_steps={cfg.n_action_steps} needs async_inference=False: the "
+                             "pipelined loop re-plans at every tick")
+        self.loop_cores, worker_cores = split_cores() if cfg.pin_cores else (None, None)
+        self.worker = PolicyWorker(cfg.policy_path, _daim_config(cfg), torch_threads=cfg.torch_threads,
+                                   cores=worker_cores)
+        self.needs_point_cloud = self.worker.info.needs_point_cloud
+        self.first: tuple[np.ndarray, float] | None = None      # tick 0's (action, alpha)
+        self.upcoming: tuple[np.ndarray, float] | None = None   # the next tick's
+
+    def start_episode(self, seed: int, obs: dict) -> None:
+        """Before the clock starts: the plan on obs_0 gives tick 0's action and tick 1's."""
+        self.worker.reset(seed)
+        now, upcoming, alpha = self.worker.plan(obs)
+        self.first = (now, alpha)
+        self.upcoming = (upcoming, alpha)
+
+    def act(self, obs: dict) -> tuple[np.ndarray, float]:
+        if self.first is not None:  # tick 0
+            first, self.first = self.first, None
+            return first
+        if self.worker.in_flight:  # the plan submitted last tick, on last tick's observation
+            _, upcoming, alpha = self.worker.collect()
+            self.upcoming = (upcoming, alpha)
+        action = self.upcoming
+        self.worker.submit(obs)  # planned while the sim executes this tick's action
+        return action
+
+    def end_episode(self) -> None:
+        self.worker.drain()
+
+    def close(self) -> None:
+        self.worker.close()
+
+
+def split_cores() -> tuple[set[int] | None, set[int] | None]:
+    """(cores of the control loop, core of the policy worker): the last allowed core for the policy, the
+    rest for the loop; (None, None) with fewer than 2 cores or no affinity API (the OS decides)."""
+    if not hasattr(os, "sched_getaffinity"):
+        return None, None
+    cores = sorted(os.sched_getaffinity(0))
+    if len(cores) < 2:
+        return None, None
+    return set(cores[:-1]), {cores[-1]}
+
+
+def _daim_config(cfg: TeleopConfig) -> DAIMConfig:
+    return DAIMConfig(mixer=cfg.mixer, beta_v=cfg.beta_v, beta_w=cfg.beta_w)
 
 
 def run(cfg: TeleopConfig) -> int:
     logging.basicConfig(level=logging.INFO)
     from lerobot_env_telecatch.operator_wrapper import make_teleop_env
 
-    from .denoise_hook import attach_daim
-    from .eval_teleop import load_policy, policy_step
-
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
-    lp = load_policy("policy", cfg.policy_path, n_action_steps=cfg.n_action_steps) if cfg.policy_path else None
-    handle = None
-    if lp is not None:
-        handle = attach_daim(lp.policy, DAIMConfig(mixer=cfg.mixer, beta_v=cfg.beta_v, beta_w=cfg.beta_w),
-                             preprocessor=lp.preprocessor)
-    env = make_teleop_env(operator=cfg.operator, operator_seed=cfg.operator_seed, operator_drives=lp is None,
+    controller = None
+    if cfg.policy_path:
+        controller = (_PipelinedController if cfg.async_inference else _InProcessController)(cfg)
+    env = make_teleop_env(operator=cfg.operator, operator_seed=cfg.operator_seed, operator_drives=controller is None,
                           hand=cfg.hand, object=cfg.object, launch_mode=cfg.launch_mode,
-                          episode_steps=cfg.episode_length, point_cloud=bool(lp and lp.needs_point_cloud),
-                          render_mode=None)
+                          episode_steps=cfg.episode_length,
+                          point_cloud=bool(controller and controller.needs_point_cloud), render_mode=None)
     dataset = None
     if cfg.record_repo_id:
         from lerobot.datasets.lerobot_dataset import LeRobotDataset
@@ -115,39 +232,50 @@ def run(cfg: TeleopConfig) -> int:
         import mujoco.viewer
 
         viewer = mujoco.viewer.launch_passive(env.unwrapped.model, env.unwrapped.data)
+    from .policy_worker import real_time_section
+
     clock = DeadlineClock(cfg.fps, cfg.realtime)
     log = (out / "frames.jsonl").open("w")
-    summary = {"episodes": [], "fps": cfg.fps}
+    summary = {"episodes": [], "fps": cfg.fps, "async_inference": bool(controller and cfg.async_inference)}
     try:
-        for ep in range(cfg.episodes):
-            obs, _ = env.reset(seed=cfg.seed + ep)
-            if lp is not None:
-                lp.policy.reset()
-            done, t, info = False, 0, {}
-            while not done:
-                clock.wait()
-                ref, valid = obs["teleop_action"].copy(), float(obs["teleop_valid"][0])
-                action = ref if lp is None else policy_step(lp, obs)
-                alpha = 1.0 if lp is None else (float(handle.last_alpha[0]) if handle.last_alpha is not None else 0.0)
-                executed = ref if (lp is None and valid) else np.asarray(action, np.float32)
+        with real_time_section(getattr(controller, "loop_cores", None)):
+            for ep in range(cfg.episodes):
+                seed = cfg.seed + ep
+                obs, _ = env.reset(seed=seed)
+                if controller is not None:
+                    controller.start_episode(seed, obs)
+                clock.restart()
+                missed_before = clock.missed
+                done, t, info = False, 0, {}
+                while not done:
+                    clock.wait()
+                    ref, valid = obs["teleop_action"].copy(), float(obs["teleop_valid"][0])
+                    if controller is None:
+                        action, alpha = ref, 1.0
+                    else:
+                        action, alpha = controller.act(obs)
+                    executed = ref if (controller is None and valid) else np.asarray(action, np.float32)
+                    if dataset is not None:
+                        dataset.add_frame({"observation.state": obs["agent_pos"],
+                                           "observation.environment_state": obs["environment_state"],
+                                           "action": executed.astype(np.float32), "teleop.action": ref,
+                                           "teleop.valid": np.array([valid], np.float32),
+                                           "daim.alpha": np.array([alpha], np.float32),
+                                           "task": env.unwrapped.task_description})
+                    obs, _, terminated, truncated, info = env.step(action)
+                    log.write(json.dumps({"episode": ep, "t": t, "x_ref": np.round(ref, 4).tolist(),
+                                          "action": np.round(executed, 4).tolist(), "alpha": alpha,
+                                          "teleop_valid": valid}) + "\n")
+                    if viewer is not None:
+                        viewer.sync()
+                    t += 1
+                    done = terminated or truncated
+                if controller is not None:
+                    controller.end_episode()
+                summary["episodes"].append({"seed": seed, "success": bool(info.get("is_success")), "steps": t,
+                                            "missed_deadlines": clock.missed - missed_before})
                 if dataset is not None:
-                    dataset.add_frame({"observation.state": obs["agent_pos"],
-                                       "observation.environment_state": obs["environment_state"],
-                                       "action": executed.astype(np.float32), "teleop.action": ref,
-                                       "teleop.valid": np.array([valid], np.float32),
-                                       "daim.alpha": np.array([alpha], np.float32),
-                                       "task": env.unwrapped.task_description})
-                obs, _, terminated, truncated, info = env.step(action)
-                log.write(json.dumps({"episode": ep, "t": t, "x_ref": np.round(ref, 4).tolist(),
-                                      "action": np.round(executed, 4).tolist(), "alpha": alpha,
-                                      "teleop_valid": valid}) + "\n")
-                if viewer is not None:
-                    viewer.sync()
-                t += 1
-                done = terminated or truncated
-            summary["episodes"].append({"seed": cfg.seed + ep, "success": bool(info.get("is_success")), "steps": t})
-            if dataset is not None:
-                dataset.save_episode()
+                    dataset.save_episode()
     finally:
         log.close()
         if dataset is not None:
@@ -155,7 +283,10 @@ def run(cfg: TeleopConfig) -> int:
         if viewer is not None:
             viewer.close()
         env.close()
-    summary.update(ticks=clock.ticks, missed_deadlines=clock.missed, missed_fraction=clock.missed_fraction)
+        if controller is not None:
+            controller.close()
+    summary.update(ticks=clock.ticks, deadlines=clock.deadlines, missed_deadlines=clock.missed,
+                   missed_fraction=clock.missed_fraction, tick_work_ms=clock.work_ms())
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     print(json.dumps(summary))
     return 0

@@ -154,7 +154,7 @@ def build_shard(work: WorkDir, unit: Unit, repo_id: str, features: dict, robot_t
     if final.exists():  # an interrupted rename cannot leave this, but a half-deleted folder could
         shutil.rmtree(final)
     slots, episodes = [], []
-    with _quiet_datasets(), _no_image_embedding_without_images(features):
+    with lean_lerobot_writer(features):
         _write_episodes(work, unit, repo_id, features, robot_type, tmp, slots, episodes)
     tmp.mkdir(parents=True, exist_ok=True)
     unit_meta = {"unit": unit.name, "split": unit.split, "object": unit.object, "object_index": unit.object_index,
@@ -165,6 +165,16 @@ def build_shard(work: WorkDir, unit: Unit, repo_id: str, features: dict, robot_t
     os.replace(tmp, final)
     shutil.rmtree(work.journal_dir(unit), ignore_errors=True)
     return unit_meta
+
+
+@contextlib.contextmanager
+def lean_lerobot_writer(features: dict):
+    """LeRobot's own episode writer without the work that changes nothing in what it writes: no progress
+    bars, no image embedding without images, no content fingerprints, no dictionary pages for the
+    cloud. The written values, schema and stats are LeRobot's (tests/test_collect.py checks it)."""
+    with (_quiet_datasets(), _no_image_embedding_without_images(features), _no_content_fingerprints(),
+          _plain_encoded_nested_columns()):
+        yield
 
 
 @contextlib.contextmanager
@@ -200,6 +210,55 @@ def _no_image_embedding_without_images(features: dict):
         dataset_writer.embed_images = original
 
 
+def dictionary_columns(schema) -> list[str]:
+    """Columns worth dictionary-encoding in parquet: the scalar ones. For the (1300, 3) float cloud a
+    dictionary page only fills up and falls back to plain encoding; writing it plain from the start
+    halves the write time and gives a slightly smaller file (same values)."""
+    return [f.name for f in schema if not _is_nested(f.type)]
+
+
+@contextlib.contextmanager
+def _plain_encoded_nested_columns():
+    """LeRobot 0.6.1's episode writer opens its ``pq.ParquetWriter`` with ``use_dictionary=True`` for all
+    columns; while a shard is written it gets ``dictionary_columns(schema)`` instead."""
+    import pyarrow.parquet as pq
+    from lerobot.datasets import dataset_writer
+
+    class _Parquet:
+        def __getattr__(self, name):
+            return getattr(pq, name)
+
+        @staticmethod
+        def ParquetWriter(where, schema, *args, use_dictionary=True, **kwargs):  # noqa: N802  (pyarrow's name)
+            if use_dictionary is True:
+                use_dictionary = dictionary_columns(schema)
+            return pq.ParquetWriter(where, schema, *args, use_dictionary=use_dictionary, **kwargs)
+
+    original = dataset_writer.pq
+    dataset_writer.pq = _Parquet()
+    try:
+        yield
+    finally:
+        dataset_writer.pq = original
+
+
+@contextlib.contextmanager
+def _no_content_fingerprints():
+    """``save_episode`` builds a ``datasets.Dataset`` per episode only to write it as parquet; its
+    constructor fingerprints the table by pickling every cell (dill), ~25% of ``save_episode`` with a
+    (1300, 3) cloud per frame. The fingerprint names cache files of later transforms (none here) and is
+    not written to the parquet; while a shard is written it is a random one, what ``datasets`` itself
+    uses when a table cannot be hashed."""
+    from datasets import arrow_dataset, fingerprint
+
+    original = arrow_dataset.generate_fingerprint
+    arrow_dataset.generate_fingerprint = lambda dataset: fingerprint.generate_random_fingerprint()
+    try:
+        yield
+    finally:
+        arrow_dataset.generate_fingerprint = original
+
+
 def _write_episodes(work: WorkDir, unit: Unit, repo_id: str, features: dict, robot_type: str, tmp: Path,
                     slots: list, episodes: list):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
@@ -226,66 +285,95 @@ def _write_episodes(work: WorkDir, unit: Unit, repo_id: str, features: dict, rob
     return dataset
 
 
-def _stack_cells(values) -> np.ndarray:
-    """A pandas column of (nested) ndarray cells -> one dense array (N, *shape)."""
-    cells = [np.stack(list(v)) if isinstance(v, np.ndarray) and v.dtype == object else np.asarray(v) for v in values]
-    return np.stack(cells)
+_ARROW_SOURCE = "telecatch_arrow_source"  # df.attrs key: which read table a data frame came from
 
 
-def _nested_from_numpy(arr: np.ndarray, typ):
+def _is_nested(typ) -> bool:
     import pyarrow as pa
 
-    if isinstance(typ, pa.ExtensionType):
-        return pa.ExtensionArray.from_storage(typ, _nested_from_numpy(arr, typ.storage_type))
-    if not (pa.types.is_list(typ) or pa.types.is_fixed_size_list(typ) or pa.types.is_large_list(typ)):
-        return pa.array(arr.reshape(-1), type=typ)
-    n, size = arr.shape[0], arr.shape[1]
-    child = _nested_from_numpy(arr.reshape(n * size, *arr.shape[2:]), typ.value_type)
-    if pa.types.is_fixed_size_list(typ):
-        return pa.FixedSizeListArray.from_arrays(child, type=typ)
-    offsets = pa.array(np.arange(0, (n + 1) * size, size), type=pa.int64() if pa.types.is_large_list(typ) else pa.int32())
-    return (pa.LargeListArray if pa.types.is_large_list(typ) else pa.ListArray).from_arrays(offsets, child, type=typ)
+    return (pa.types.is_list(typ) or pa.types.is_fixed_size_list(typ) or pa.types.is_large_list(typ)
+            or isinstance(typ, pa.ExtensionType))
 
 
-def _table_like(df, schema):
-    """``df`` (as ``pd.read_parquet`` returns a LeRobot data file) -> an arrow table with ``schema``."""
+def _read_data_file(path, tables: dict):
+    """A shard's data file as LeRobot's merge sees it: a pandas frame of the scalar columns only (the ones
+    it re-indexes). The whole arrow table waits in ``tables`` under the token in ``df.attrs`` (a string:
+    pandas deep-copies ``attrs`` on every column access)."""
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(path)
+    nested = [f.name for f in table.schema if _is_nested(f.type)]
+    df = table.drop_columns(nested).to_pandas()
+    token = str(path)
+    tables[token] = table
+    df.attrs[_ARROW_SOURCE] = token
+    return df
+
+
+def _table_from_source(df, table):
+    """``table`` with the (re-indexed) scalar columns of ``df`` put back, same schema."""
     import pyarrow as pa
 
-    arrays = []
-    for f in schema:
-        col = df[f.name]
-        nested = pa.types.is_list(f.type) or pa.types.is_fixed_size_list(f.type) or isinstance(f.type, pa.ExtensionType)
-        arrays.append(_nested_from_numpy(_stack_cells(col), f.type) if nested
-                      else pa.array(col.to_numpy(), type=f.type, from_pandas=True))
-    return pa.Table.from_arrays(arrays, schema=schema)
+    if len(df) != table.num_rows or set(df.columns) - set(table.column_names):
+        raise RuntimeError("LeRobot's merge changed the rows or columns of a data file; the arrow-native "
+                           "merge of telecatch shards cannot follow (LeRobot version?)")
+    for name in df.columns:
+        i = table.schema.get_field_index(name)
+        field = table.schema.field(i)
+        table = table.set_column(i, field, pa.array(df[name].to_numpy(), type=field.type))
+    return table
+
+
+def write_one_row_group_per_episode(table, path: Path) -> None:
+    """LeRobot's data-file layout (``io_utils.write_table_one_row_group_per_episode``: snappy, one row
+    group per episode, in order) with dictionary pages only for ``dictionary_columns``."""
+    import pyarrow.parquet as pq
+
+    episode_index = table.column("episode_index").to_numpy()
+    starts = np.flatnonzero(np.diff(episode_index)) + 1
+    bounds = zip(np.concatenate(([0], starts)), np.concatenate((starts, [len(episode_index)])))
+    with pq.ParquetWriter(str(path), table.schema, compression="snappy",
+                          use_dictionary=dictionary_columns(table.schema)) as writer:
+        for start, stop in bounds:
+            writer.write_table(table.slice(int(start), int(stop - start)))
 
 
 @contextlib.contextmanager
-def _array2d_safe_aggregate(reference_data_file: Path):
-    """LeRobot 0.6.1's ``aggregate_datasets`` re-reads data files with pandas and writes them back with
-    ``pa.Table.from_pandas``, which cannot convert an Array2D column (our (1300, 3) point cloud: "Did not
-    pass numpy.dtype object"). While aggregating, its parquet writer gets the table built against the
-    source files' own arrow schema instead; everything else is LeRobot's code."""
-    import pyarrow.parquet as pq
-    from lerobot.datasets import aggregate, io_utils
+def _arrow_native_data_files():
+    """LeRobot 0.6.1's ``aggregate_datasets`` reads each data file with ``pd.read_parquet``, re-indexes
+    ``episode_index`` / ``index`` / ``task_index`` and writes it back with ``pa.Table.from_pandas``, which
+    cannot convert an Array2D column (our (1300, 3) cloud: "Did not pass numpy.dtype object"), and the
+    nested column's round trip through pandas object arrays was most of the merge's time. While merging,
+    a *data* file is read as arrow with only its scalar columns handed to pandas, and the writer puts them
+    back into the file's own arrow table. LeRobot's code does everything else (metadata, indices, paths)."""
+    import pandas
+    from lerobot.datasets import aggregate
 
-    schema = pq.read_schema(reference_data_file)
-    original = aggregate.to_parquet_one_row_group_per_episode
+    tables: dict = {}  # token -> the arrow table of a data file read, until it is written
+
+    class _Pandas:  # ``aggregate``'s view of pandas: data files read as above, the rest unchanged
+        def __getattr__(self, name):
+            return getattr(pandas, name)
+
+        @staticmethod
+        def read_parquet(path, *args, **kwargs):
+            if args or kwargs or Path(path).parent.parent.name != "data":
+                return pandas.read_parquet(path, *args, **kwargs)
+            return _read_data_file(path, tables)
+
+    original_writer, original_pd = aggregate.to_parquet_one_row_group_per_episode, aggregate.pd
 
     def writer(df, path):
-        if sorted(df.columns) != sorted(schema.names):
-            return original(df, path)
-        table = _table_like(df, schema)
-        if "episode_index" in table.column_names:
-            io_utils.write_table_one_row_group_per_episode(table, Path(path))
-        else:
-            pq.write_table(table, str(path))
+        if df.attrs.get(_ARROW_SOURCE) not in tables:
+            return original_writer(df, path)
+        table = _table_from_source(df, tables.pop(df.attrs[_ARROW_SOURCE]))
+        write_one_row_group_per_episode(table, Path(path))
 
-    aggregate.to_parquet_one_row_group_per_episode = writer
+    aggregate.to_parquet_one_row_group_per_episode, aggregate.pd = writer, _Pandas()
     try:
         yield
     finally:
-        aggregate.to_parquet_one_row_group_per_episode = original
+        aggregate.to_parquet_one_row_group_per_episode, aggregate.pd = original_writer, original_pd
 
 
 def merge_shards(work: WorkDir, units: list[Unit], repo_id: str, out_root: Path) -> list[dict]:
@@ -306,8 +394,7 @@ def merge_shards(work: WorkDir, units: list[Unit], repo_id: str, out_root: Path)
     if not roots:
         raise RuntimeError("no episode passed Q(tau): nothing to merge (see the discard counts; try a better "
                            "expert, a larger --delta, or --keep_all for a debug dataset)")
-    reference = next(iter(sorted((roots[0] / "data").glob("*/*.parquet"))))
-    with _array2d_safe_aggregate(reference):
+    with _arrow_native_data_files():
         aggregate_datasets(repo_ids=repo_ids, aggr_repo_id=repo_id, roots=roots, aggr_root=Path(out_root),
                            concatenate_data=False)
     _write_split_ranges(Path(out_root), episodes)

@@ -480,18 +480,23 @@ def fast_conditional_sample(model: nn.Module, batch_size: int, global_cond: Tens
     unet = sampler.unet
     unet.refresh()
     scheduler = model.noise_scheduler
-    plan = sampler.ddim(scheduler, model.num_inference_steps)
-    if plan is None:
-        scheduler.set_timesteps(model.num_inference_steps)
-        timesteps = scheduler.timesteps
-    else:
-        timesteps = sampler.plan_timesteps
+    # a proxy that only post-processes each step's output (DAIM's MixingScheduler) says so with
+    # ``after_step`` and exposes the scheduler it wraps as ``inner``: the plan is then the inner one's.
+    # Any other wrapper keeps its own ``step`` (no plan: it is not a DDIMScheduler).
+    after_step = getattr(scheduler, "after_step", None)
+    inner = scheduler.inner if after_step is not None else scheduler
+    plan = sampler.ddim(inner, model.num_inference_steps)
+    if plan is None or after_step is not None:
+        scheduler.set_timesteps(model.num_inference_steps)  # (the proxy's own per-chunk bookkeeping)
+    timesteps = scheduler.timesteps if plan is None else sampler.plan_timesteps
     film = unet.film(global_cond, timesteps)               # (n, B, F, 1)
     if plan is not None:
-        clip = scheduler.config.clip_sample_range if scheduler.config.clip_sample else None
-        pred_type = scheduler.config.prediction_type
+        clip = inner.config.clip_sample_range if inner.config.clip_sample else None
+        pred_type = inner.config.prediction_type
         for i, coef in enumerate(plan):
             sample = ddim_step(coef, unet(sample, film[i]), sample, pred_type, clip)
+            if after_step is not None:
+                sample = after_step(sample)
         return sample
     for i, t in enumerate(timesteps):  # other schedulers (DDPM): their own step
         sample = scheduler.step(unet(sample, film[i]), t, sample, generator=generator).prev_sample

@@ -1,0 +1,182 @@
+"""The policy (with its DAIM hook) in a process of its own, for a pipelined 60 Hz loop.
+
+One chunk of DP-U3R is ~9-14 ms on one core of this CPU, the sim + 1300-point cloud + operator another
+~3-4 ms: together more than a 16.7 ms tick. With the policy in a second process the two run on two
+cores at once: while the sim executes tick t's action, the worker plans on tick t's observation, and
+that plan drives tick t + 1 (``eval_teleop.LookaheadPlan``). A process, not a thread: a batch-1 forward
+is mostly Python dispatch, which a thread would serialise with the sim loop on the GIL.
+
+    worker = PolicyWorker(policy_path, DAIMConfig(mixer="daim"))
+    worker.reset(seed)            # policy.reset() + torch seed (same actions as eval-teleop's episode)
+    now, upcoming, alpha = worker.plan(obs)     # synchronous
+    worker.submit(obs); ...; now, upcoming, alpha = worker.collect()   # asynchronous
+    worker.close()
+
+Messages over a ``multiprocessing.Pipe`` (spawn context, so the parent's torch/MuJoCo state is not
+forked): ("reset", seed), ("plan", obs dict of numpy arrays), ("close",). Replies: ("ok", payload) or
+("error", traceback text), re-raised in the parent as ``PolicyWorkerError``.
+"""
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import gc
+import multiprocessing as mp
+import os
+import traceback
+
+import numpy as np
+
+from .schedule import DAIMConfig
+
+
+class PolicyWorkerError(RuntimeError):
+    """The worker process failed; the message carries its traceback."""
+
+
+@dataclasses.dataclass
+class PolicyInfo:
+    needs_point_cloud: bool
+    n_action_steps: int
+
+
+def settle_for_real_time(cores: set[int] | None = None) -> None:
+    """After loading, before a real-time loop: keep this process on ``cores`` (no migrations between
+    ticks) and move every object alive now out of the garbage collector's reach (``gc.freeze``), so a
+    full collection of the torch / LeRobot heap cannot stall a tick."""
+    if cores and hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, cores)
+    gc.collect()
+    gc.freeze()
+
+
+@contextlib.contextmanager
+def real_time_section(cores: set[int] | None = None):
+    """``settle_for_real_time`` for the duration of a block; the affinity and the GC are restored after."""
+    before = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
+    settle_for_real_time(cores)
+    try:
+        yield
+    finally:
+        gc.unfreeze()
+        if cores and before is not None:
+            os.sched_setaffinity(0, before)
+
+
+def _serve(conn, policy_path: str, daim_fields: dict, device: str, torch_threads: int,
+           cores: set[int] | None) -> None:
+    try:
+        import torch
+
+        torch.set_num_threads(torch_threads)
+        from .denoise_hook import attach_daim
+        from .eval_teleop import load_policy, plan_now_and_next
+
+        lp = load_policy("policy", policy_path, device, n_action_steps=2)
+        handle = attach_daim(lp.policy, DAIMConfig(**daim_fields), preprocessor=lp.preprocessor)
+        settle_for_real_time(cores)
+        conn.send(("ok", PolicyInfo(lp.needs_point_cloud, lp.policy.config.n_action_steps)))
+    except Exception:  # noqa: BLE001  (reported to the parent, which raises)
+        conn.send(("error", traceback.format_exc()))
+        return
+    while True:
+        try:
+            msg = conn.recv()
+        except EOFError:
+            return
+        try:
+            if msg[0] == "close":
+                conn.send(("ok", None))
+                return
+            if msg[0] == "reset":
+                lp.policy.reset()
+                torch.manual_seed(int(msg[1]))
+                conn.send(("ok", None))
+            elif msg[0] == "plan":
+                now, upcoming = plan_now_and_next(lp, msg[1])
+                alpha = float(handle.last_alpha[0]) if handle.last_alpha is not None else 0.0
+                conn.send(("ok", (now, upcoming, alpha)))
+            else:
+                conn.send(("error", f"unknown message {msg[0]!r}"))
+        except Exception:  # noqa: BLE001
+            conn.send(("error", traceback.format_exc()))
+
+
+class PolicyWorker:
+    """A LeRobot diffusion-family checkpoint with a DAIM mixer, served by a child process."""
+
+    def __init__(self, policy_path: str, daim: DAIMConfig | None = None, device: str = "cpu",
+                 torch_threads: int = 1, cores: set[int] | None = None, start_timeout_s: float = 120.0):
+        ctx = mp.get_context("spawn")
+        self._conn, child = ctx.Pipe()
+        daim_fields = dataclasses.asdict(daim or DAIMConfig())
+        self._proc = ctx.Process(target=_serve, name="telecatch-policy-worker", daemon=True,
+                                 args=(child, str(policy_path), daim_fields, device, torch_threads, cores))
+        self._proc.start()
+        child.close()
+        self._in_flight = False
+        if not self._conn.poll(start_timeout_s):
+            self.close()
+            raise PolicyWorkerError(f"the policy worker did not load {policy_path} within {start_timeout_s:.0f} s")
+        self.info: PolicyInfo = self._reply()
+
+    def _reply(self):
+        try:
+            status, payload = self._conn.recv()
+        except EOFError as err:
+            raise PolicyWorkerError("the policy worker exited unexpectedly") from err
+        if status != "ok":
+            raise PolicyWorkerError(f"policy worker failed:\n{payload}")
+        return payload
+
+    @property
+    def in_flight(self) -> bool:
+        return self._in_flight
+
+    def reset(self, seed: int) -> None:
+        self.drain()
+        self._conn.send(("reset", int(seed)))
+        self._reply()
+
+    def submit(self, obs: dict) -> None:
+        if self._in_flight:
+            raise PolicyWorkerError("submit() while a plan is in flight: collect() it first")
+        self._conn.send(("plan", {k: np.asarray(v) for k, v in obs.items()}))
+        self._in_flight = True
+
+    def collect(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """(action for the tick of the observation, action for the tick after, last DAIM weight)."""
+        if not self._in_flight:
+            raise PolicyWorkerError("collect() with no plan in flight")
+        self._in_flight = False
+        return self._reply()
+
+    def plan(self, obs: dict) -> tuple[np.ndarray, np.ndarray, float]:
+        self.submit(obs)
+        return self.collect()
+
+    def drain(self) -> None:
+        """Wait for and drop a plan still in flight (end of an episode)."""
+        if self._in_flight:
+            self.collect()
+
+    def close(self) -> None:
+        if self._proc.is_alive():
+            try:
+                self.drain()
+                self._conn.send(("close",))
+                if self._conn.poll(5.0):
+                    self._conn.recv()
+            except (OSError, EOFError, PolicyWorkerError):
+                pass
+            self._proc.join(timeout=5.0)
+            if self._proc.is_alive():
+                self._proc.terminate()
+                self._proc.join(timeout=5.0)
+        self._conn.close()
+
+    def __enter__(self) -> "PolicyWorker":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

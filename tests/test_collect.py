@@ -198,8 +198,9 @@ def test_filter_keeps_only_passing_trajectories_and_counts_discards(tmp_path, ex
 
 def test_lean_writer_settings_write_what_lerobots_writer_writes(tmp_path):
     """The collector's shard writer skips no-op costs of LeRobot's ``save_episode`` (image embedding
-    without images, content fingerprints, dictionary pages for the cloud): the parquet tables and episode
-    stats must stay LeRobot's, and every patch must be undone afterwards."""
+    without images, content fingerprints, dictionary pages for the cloud, repeated cumsums, a stats.json
+    per episode): the parquet tables and the episode and dataset stats must stay LeRobot's, and every
+    patch must be undone afterwards."""
     import contextlib
 
     import pyarrow.parquet as pq
@@ -214,12 +215,20 @@ def test_lean_writer_settings_write_what_lerobots_writer_writes(tmp_path):
     rng = np.random.default_rng(3)
     episodes = [[(dict(agent_pos=rng.normal(size=5), environment_state=rng.normal(size=31),
                        point_cloud=rng.normal(size=(40, 3))), rng.normal(size=4)) for _ in range(n)] for n in (7, 5)]
-    originals = (arrow_dataset.generate_fingerprint, dataset_writer.embed_images, dataset_writer.pq)
+    from lerobot.datasets import dataset_metadata
+    from lerobot.datasets.compute_stats import RunningQuantileStats
+
+    originals = (arrow_dataset.generate_fingerprint, dataset_writer.embed_images, dataset_writer.pq,
+                 dataset_metadata.write_stats, RunningQuantileStats._compute_quantiles)
+
+    def patched():
+        return (arrow_dataset.generate_fingerprint, dataset_writer.embed_images, dataset_writer.pq,
+                dataset_metadata.write_stats, RunningQuantileStats._compute_quantiles)
 
     def write(root: Path, lean: bool) -> Path:
         with lean_lerobot_writer(features) if lean else contextlib.nullcontext():
             if lean:
-                assert (arrow_dataset.generate_fingerprint, dataset_writer.embed_images, dataset_writer.pq) != originals
+                assert all(a is not b for a, b in zip(patched(), originals))
             ds = LeRobotDataset.create("test/lean", fps=60, features=features, root=root, use_videos=False)
             for frames in episodes:
                 for t, (obs, action) in enumerate(frames):
@@ -229,10 +238,12 @@ def test_lean_writer_settings_write_what_lerobots_writer_writes(tmp_path):
         return root
 
     plain, lean = write(tmp_path / "plain", False), write(tmp_path / "lean", True)
-    assert (arrow_dataset.generate_fingerprint, dataset_writer.embed_images, dataset_writer.pq) == originals
+    assert patched() == originals
     files = sorted(p.relative_to(plain) for p in (plain / "data").rglob("*.parquet"))
     assert files and files == sorted(p.relative_to(lean) for p in (lean / "data").rglob("*.parquet"))
     for f in files:
         assert pq.read_table(plain / f).equals(pq.read_table(lean / f))
         assert pq.ParquetFile(lean / f).num_row_groups == pq.ParquetFile(plain / f).num_row_groups
     assert json.loads((plain / "meta" / "stats.json").read_text()) == json.loads((lean / "meta" / "stats.json").read_text())
+    plain_eps, lean_eps = (pq.read_table(next((r / "meta" / "episodes").rglob("*.parquet"))) for r in (plain, lean))
+    assert plain_eps.equals(lean_eps)  # per-episode stats (quantiles included) too

@@ -173,7 +173,7 @@ def lean_lerobot_writer(features: dict):
     bars, no image embedding without images, no content fingerprints, no dictionary pages for the
     cloud. The written values, schema and stats are LeRobot's (tests/test_collect.py checks it)."""
     with (_quiet_datasets(), _no_image_embedding_without_images(features), _no_content_fingerprints(),
-          _plain_encoded_nested_columns()):
+          _plain_encoded_nested_columns(), _stats_json_written_once(), _one_cumsum_per_histogram()):
         yield
 
 
@@ -240,6 +240,61 @@ def _plain_encoded_nested_columns():
         yield
     finally:
         dataset_writer.pq = original
+
+
+@contextlib.contextmanager
+def _stats_json_written_once():
+    """LeRobot 0.6.1 rewrites ``meta/stats.json`` (the running aggregate, ~40,000 numbers with a cloud
+    feature) after every episode; while a shard is written only the last version per dataset is written,
+    when the block ends (a shard folder becomes visible only after that, so nothing reads the others)."""
+    from lerobot.datasets import dataset_metadata
+
+    original = dataset_metadata.write_stats
+    latest: dict[str, tuple] = {}
+    dataset_metadata.write_stats = lambda stats, root: latest.__setitem__(str(root), (stats, root))
+    try:
+        yield
+    finally:
+        dataset_metadata.write_stats = original
+        for stats, root in latest.values():
+            original(stats, root)
+
+
+@contextlib.contextmanager
+def _one_cumsum_per_histogram():
+    """LeRobot 0.6.1's ``RunningQuantileStats`` recomputes the cumulative sum of each 5000-bin histogram
+    for every quantile (5x); here it is computed once per histogram and each quantile read from it by
+    LeRobot's own interpolation, on the same arrays: the same numbers."""
+    from lerobot.datasets.compute_stats import RunningQuantileStats
+
+    original = RunningQuantileStats._compute_quantiles
+
+    def compute_quantiles(self) -> list[np.ndarray]:
+        cumsums = [np.cumsum(hist) for hist in self._histograms]
+        return [np.array([_quantile_from_cumsum(c, edges, q * self._count)
+                          for c, edges in zip(cumsums, self._bin_edges, strict=True)])
+                for q in self._quantile_list]
+
+    RunningQuantileStats._compute_quantiles = compute_quantiles
+    try:
+        yield
+    finally:
+        RunningQuantileStats._compute_quantiles = original
+
+
+def _quantile_from_cumsum(cumsum: np.ndarray, edges: np.ndarray, target_count: float):
+    """``RunningQuantileStats._compute_single_quantile`` given the histogram's cumulative sum."""
+    idx = np.searchsorted(cumsum, target_count)
+    if idx == 0:
+        return edges[0]
+    if idx >= len(cumsum):
+        return edges[-1]
+    count_before = cumsum[idx - 1]
+    count_in_bin = cumsum[idx] - count_before
+    if count_in_bin == 0:
+        return edges[idx]
+    fraction = (target_count - count_before) / count_in_bin
+    return edges[idx] + fraction * (edges[idx + 1] - edges[idx])
 
 
 @contextlib.contextmanager

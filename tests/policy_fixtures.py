@@ -80,3 +80,15 @@ def minmax_stats(rows) -> dict:
     return {"min": torch.from_numpy(x.min(0)), "max": torch.from_numpy(x.max(0) + 1e-3),
             "mean": torch.from_numpy(x.mean(0)), "std": torch.from_numpy(x.std(0) + 1e-3),
             "count": torch.tensor([len(x)])}
+
+
+def save_checkpoint(policy, stats: dict, path: str | Path) -> Path:
+    """A loadable LeRobot checkpoint folder: the policy (``save_pretrained``) and its pre/post processors
+    built from ``stats`` with LeRobot's factory, as ``lerobot-eval --policy.path`` expects."""
+    from lerobot.policies.factory import make_pre_post_processors
+
+    policy.save_pretrained(path)
+    pre, post = make_pre_post_processors(policy.config, dataset_stats=stats)
+    pre.save_pretrained(path)
+    post.save_pretrained(path)
+    return Path(path)

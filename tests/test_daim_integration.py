@@ -5,14 +5,13 @@ import json
 import numpy as np
 import pytest
 import torch
+from policy_fixtures import save_checkpoint
 
 torch.set_num_threads(1)
 
 
 @pytest.fixture(scope="module")
 def tiny_checkpoint(tmp_path_factory):
-    from lerobot.policies.diffusion.processor_diffusion import make_diffusion_pre_post_processors
-
     from lerobot_telecatch.daim.testing import tiny_diffusion_policy
 
     path = tmp_path_factory.mktemp("ckpt") / "tiny_diffusion"
@@ -21,11 +20,7 @@ def tiny_checkpoint(tmp_path_factory):
     stats = {"action": {"min": -torch.ones(26), "max": torch.ones(26)},
              "observation.state": {"min": -torch.ones(30), "max": torch.ones(30)},
              "observation.environment_state": {"min": -torch.ones(31), "max": torch.ones(31)}}
-    pre, post = make_diffusion_pre_post_processors(policy.config, dataset_stats=stats)
-    policy.save_pretrained(path)
-    pre.save_pretrained(path)
-    post.save_pretrained(path)
-    return str(path)
+    return str(save_checkpoint(policy, stats, path))
 
 
 def test_wrapper_adds_reference_and_drives():

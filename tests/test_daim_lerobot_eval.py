@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from policy_fixtures import minmax_stats
+from policy_fixtures import minmax_stats, save_checkpoint
 
 BIN = Path(sys.executable).parent
 N_ACTION, N_STATE, N_ENV = 26, 30, 31
@@ -20,7 +20,6 @@ N_ACTION, N_STATE, N_ENV = 26, 30, 31
 
 def _save_dp_u3r(path: Path) -> None:
     from lerobot.configs import FeatureType, PolicyFeature
-    from lerobot.policies.factory import make_pre_post_processors
 
     import lerobot_telecatch.plugins  # noqa: F401
     from lerobot_env_telecatch.catch_env import TelecatchEnv
@@ -46,11 +45,7 @@ def _save_dp_u3r(path: Path) -> None:
         output_features={"action": PolicyFeature(FeatureType.ACTION, (N_ACTION,))},
         down_dims=(16, 32), num_inference_steps=4, device="cpu", push_to_hub=False)
     torch.manual_seed(0)
-    policy = DPU3RPolicy(cfg)
-    policy.save_pretrained(path)
-    pre, post = make_pre_post_processors(cfg, dataset_stats=stats)
-    pre.save_pretrained(path)
-    post.save_pretrained(path)
+    save_checkpoint(DPU3RPolicy(cfg), stats, path)
 
 
 @pytest.fixture(scope="module")

@@ -14,7 +14,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from policy_fixtures import minmax_stats
+from policy_fixtures import minmax_stats, save_checkpoint
 
 import lerobot_env_telecatch
 from lerobot.configs import FeatureType, PolicyFeature
@@ -120,7 +120,6 @@ def test_plugin_is_discoverable_by_distribution_name():
 def _save_diffusion_policy(path: Path) -> None:
     from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
     from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
-    from lerobot.policies.factory import make_pre_post_processors
 
     env = gym.make(lerobot_env_telecatch.ENV_ID, hand="shadow", object="ball", point_cloud=False,
                    render_mode=None)
@@ -143,11 +142,7 @@ def _save_diffusion_policy(path: Path) -> None:
         pretrained_backbone_weights=None, down_dims=(32, 64), n_obs_steps=2, horizon=8, n_action_steps=4,
         num_inference_steps=2, device="cpu", push_to_hub=False)
     torch.manual_seed(0)
-    policy = DiffusionPolicy(cfg)
-    policy.save_pretrained(path)
-    preprocessor, postprocessor = make_pre_post_processors(cfg, dataset_stats=stats)
-    preprocessor.save_pretrained(path)
-    postprocessor.save_pretrained(path)
+    save_checkpoint(DiffusionPolicy(cfg), stats, path)
 
 
 def test_lerobot_eval_cli_runs_a_saved_policy_on_telecatch(tmp_path):

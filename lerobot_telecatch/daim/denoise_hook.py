@@ -128,10 +128,6 @@ class MixingScheduler:
             return torch.outer(late.to(device), on * (ctx.u < cfg.switch_u).to(dtype))
         return torch.outer(_cosine_ramps(n, dtype, device), on * ctx.a_max)  # daim, Eq. 12
 
-    def weight(self, k: int) -> Tensor:
-        """(B,) weight of the reference after step k (1..K)."""
-        return self.weights()[k - 1]
-
     def step(self, model_output, timestep, sample, *args, **kwargs):
         out = self.inner.step(model_output, timestep, sample, *args, **kwargs)
         if self.context is None:
@@ -263,15 +259,7 @@ class DAIMHandle:
             return None
         # the per-element bookkeeping in numpy (a handful of values: numpy's per-call cost is a fraction of
         # torch's); only the reference itself is normalised with torch, on the batch's device
-        ref_t = torch.as_tensor(batch[TELEOP_ACTION_KEY])
-        if ref_t.ndim == 3:  # (B, n_obs_steps, A): the newest
-            ref_t = ref_t[:, -1]
-        device = ref_t.device
-        ref = _as_numpy(ref_t, np.float32)                                 # (B, A)
-        valid = np.isfinite(ref).all(axis=-1)                              # (B,)
-        if TELEOP_VALID_KEY in batch:
-            valid &= _as_numpy(batch[TELEOP_VALID_KEY], np.float64).reshape(ref.shape[0], -1)[:, -1] > 0.5
-        ref = np.where(valid[:, None], ref, np.float32(0.0))
+        ref, valid, device = _reference(batch)
         x_ref = self.action_normalizer(_to_device(torch.from_numpy(ref), device))[:, None, :]
         if OBJECT_DYNAMICS_KEY in batch:
             dyn = _as_numpy(batch[OBJECT_DYNAMICS_KEY], np.float64).reshape(ref.shape[0], -1)[:, -6:]
@@ -311,11 +299,7 @@ class DAIMHandle:
         queues = getattr(self.policy, "_queues", None)
         if self.cfg.mixer == "none" or not queues or ACTION_KEY not in queues or len(queues[ACTION_KEY]) == 0:
             return  # the policy alone ignores the reference: its chunks stay valid whatever the glove does
-        now = _batch_validity(batch)
-        if self.last_valid is None:
-            was = None
-        else:
-            was = self.last_valid
+        now, was = _batch_validity(batch), self.last_valid
         if (was is None) != (now is None) or (now is not None and was is not None
                                               and (now.shape != was.shape or bool((now != was).any()))):
             queues[ACTION_KEY].clear()
@@ -333,16 +317,24 @@ def _to_device(x: Tensor, device: torch.device) -> Tensor:
     return x if device.type == "cpu" else x.to(device)
 
 
+def _reference(batch: dict) -> tuple[np.ndarray, np.ndarray, torch.device]:
+    """The batch's teleop reference (B, A) float32 (zeros where unusable), which elements have a usable
+    one (B,) bool (finite and flagged valid), and the device the reference came on."""
+    ref_t = torch.as_tensor(batch[TELEOP_ACTION_KEY])
+    if ref_t.ndim == 3:  # (B, n_obs_steps, A): the newest
+        ref_t = ref_t[:, -1]
+    ref = _as_numpy(ref_t, np.float32)
+    valid = np.isfinite(ref).all(axis=-1)
+    if TELEOP_VALID_KEY in batch:
+        valid &= _as_numpy(batch[TELEOP_VALID_KEY], np.float64).reshape(ref.shape[0], -1)[:, -1] > 0.5
+    return np.where(valid[:, None], ref, np.float32(0.0)), valid, ref_t.device
+
+
 def _batch_validity(batch: dict) -> Tensor | None:
     if TELEOP_ACTION_KEY not in batch:
         return None
-    ref = torch.as_tensor(batch[TELEOP_ACTION_KEY])
-    if ref.ndim == 3:
-        ref = ref[:, -1]
-    valid = torch.isfinite(ref).all(dim=-1)
-    if TELEOP_VALID_KEY in batch:
-        valid = valid & (torch.as_tensor(batch[TELEOP_VALID_KEY]).reshape(ref.shape[0], -1)[:, -1] > 0.5)
-    return valid
+    _, valid, device = _reference(batch)
+    return _to_device(torch.from_numpy(valid), device)
 
 
 def attach_daim(policy, cfg: DAIMConfig | None = None, action_normalizer: Callable[[Tensor], Tensor] | None = None,

@@ -15,7 +15,7 @@ import time
 import torch
 
 from lerobot_telecatch.daim.denoise_hook import (OBJECT_DYNAMICS_KEY, TELEOP_ACTION_KEY, TELEOP_VALID_KEY,
-                                                 attach_daim)
+                                                 action_normalizer_from_stats, attach_daim)
 from lerobot_telecatch.daim.schedule import DAIMConfig
 from lerobot_telecatch.daim.testing import tiny_diffusion_policy
 
@@ -34,7 +34,10 @@ def interleaved(policy, batches: list[dict], reps: int, mixer: str) -> dict:
     alternating; the observation cycles through ``batches`` (distinct frames: a point-cloud policy encodes
     them anew)."""
     mixed = copy.deepcopy(policy)
-    attach_daim(mixed, DAIMConfig(mixer=mixer))
+    # a MIN_MAX action normaliser as the live loop attaches from the checkpoint's preprocessor stats
+    lo = -1.0 - torch.rand(26, generator=torch.Generator().manual_seed(2))
+    attach_daim(mixed, DAIMConfig(mixer=mixer),
+                action_normalizer=action_normalizer_from_stats({"min": lo, "max": -lo}, "MIN_MAX"))
     noise = torch.randn(1, policy.config.horizon, 26, generator=torch.Generator().manual_seed(1))
     times = {"plain": [], "daim": []}
     with torch.inference_mode():

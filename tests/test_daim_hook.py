@@ -163,9 +163,12 @@ def test_action_normalizer_matches_lerobot_processor():
              "observation.environment_state": {"min": -torch.ones(2), "max": torch.ones(2)}}
     pre, post = make_diffusion_pre_post_processors(policy.config, dataset_stats=stats)
     norm = action_normalizer_from_processor(pre)
-    x = torch.tensor([[0.0, 0.25, 1.0, 0.2]])
-    want = action_normalizer_from_stats(stats["action"], "MIN_MAX")(x)
-    assert torch.allclose(norm(x), want)
+    x = torch.tensor([[0.0, 0.25, 1.0, 0.2], [0.9, -0.4, 1.7, 0.2]])
+    # LeRobot's own preprocessor normalising the same actions (the last dimension is constant: max == min)
+    want = pre({"observation.state": torch.zeros(2, 3), "observation.environment_state": torch.zeros(2, 2),
+                "action": x})["action"]
+    assert torch.allclose(norm(x), want, atol=1e-6)
+    assert torch.allclose(action_normalizer_from_stats(stats["action"], "MIN_MAX")(x), want, atol=1e-6)
     # round trip through the postprocessor's unnormaliser gives the env action back
     back = post(norm(x))
     assert torch.allclose(back[:, :3], x[:, :3], atol=1e-6)
@@ -185,3 +188,10 @@ def test_policy_alone_keeps_its_chunks_while_a_reference_is_present(policy):
     assert handle.n_flushes == 0 and handle.n_chunks == 2
     policy.reset()
     _plain(policy, _batch())
+
+
+def test_mean_std_action_normalizer_matches_lerobot_formula():
+    stats = {"mean": torch.tensor([0.3, -0.2, 0.0]), "std": torch.tensor([0.05, 2.0, 0.0])}
+    x = torch.tensor([[0.31, 1.0, 0.0], [0.2, -3.0, 0.0]])
+    want = (x - stats["mean"]) / (stats["std"] + 1e-8)   # LeRobot's MEAN_STD (the constant dimension at its mean: 0)
+    assert torch.allclose(action_normalizer_from_stats(stats, "MEAN_STD")(x), want, atol=1e-5)

@@ -30,7 +30,6 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
-import numpy as np
 import torch
 from torch import Tensor
 
@@ -46,18 +45,19 @@ ACTION_KEY = "action"
 
 @dataclass
 class MixContext:
-    """What one chunk's mixing needs; every tensor has batch size B."""
+    """What one chunk's mixing needs, for a batch of B elements. The per-element numbers are plain Python
+    (a handful of values: see ``DAIMHandle.build_context`` for why they are not tensors)."""
 
     x_ref: Tensor        # (B, 1, A) reference in the policy's normalised action space (broadcast over the horizon)
-    valid: Tensor        # (B,) bool: this element has a usable reference
-    a_max: Tensor        # (B,) DAIM's alpha_max (Eq. 13) from this chunk's object dynamics
-    u: Tensor            # (B,) dynamic factor (Eq. 14)
+    valid: list[bool]    # B: this element has a usable reference
+    a_max: list[float]   # B: DAIM's alpha_max (Eq. 13) from this chunk's object dynamics
+    u: list[float]       # B: dynamic factor (Eq. 14)
 
 
 @functools.lru_cache(maxsize=16)
-def _cosine_ramps(n_steps: int, dtype: torch.dtype, device: torch.device) -> Tensor:
-    """(K,) ``cosine_ramp(k, K)`` for k = 1..K (read-only: shared between chunks)."""
-    return torch.tensor([cosine_ramp(k, n_steps) for k in range(1, n_steps + 1)], dtype=dtype, device=device)
+def _cosine_ramps(n_steps: int) -> tuple[float, ...]:
+    """``cosine_ramp(k, K)`` for k = 1..K."""
+    return tuple(cosine_ramp(k, n_steps) for k in range(1, n_steps + 1))
 
 
 class MixingScheduler:
@@ -75,7 +75,8 @@ class MixingScheduler:
         self.n_steps = 0               # K
         self._inject_after: int | None = None
         self._inject_t: int | None = None
-        self._weights: Tensor | None = None  # (K, B, 1, 1) this chunk's weight after each step
+        self._weights: list[list[float]] | None = None  # K x B: this chunk's weight after each step
+        self._step_weights: list = []  # K: what ``after_step`` blends with (a float at B = 1, else (B, 1, 1))
         self._any_weight = False
 
     def __getattr__(self, name):  # only reached for names this proxy does not define
@@ -84,9 +85,7 @@ class MixingScheduler:
     @property
     def alpha_trace(self) -> list[Tensor]:
         """The weight applied after each step of the current / last chunk so far: k tensors of shape (B,)."""
-        if self._weights is None:
-            return []
-        return list(self._weights[: self.k, :, 0, 0])
+        return [torch.tensor(w, dtype=torch.float32) for w in (self._weights or [])[: self.k]]
 
     def set_timesteps(self, num_inference_steps, *args, **kwargs):
         if args or kwargs or getattr(self.inner, "num_inference_steps", None) != num_inference_steps:
@@ -94,11 +93,15 @@ class MixingScheduler:
         self.k = 0
         self.n_steps = len(self.inner.timesteps)
         self._weights = None
+        self._step_weights = []
         self._any_weight = False
-        if self.context is not None:
-            w = self.weights()  # every step's weight at once, so each step costs one lerp
-            self._weights = w[:, :, None, None]
-            self._any_weight = self.cfg.mixer != "forward_diffuse" and bool(w.any())  # weights are >= 0
+        ctx = self.context
+        if ctx is not None:
+            w = self._weights = self.weights()  # every step's weight at once, so each step costs one lerp
+            self._any_weight = self.cfg.mixer != "forward_diffuse" and any(x > 0 for row in w for x in row)
+            if self._any_weight:
+                self._step_weights = ([row[0] for row in w] if len(ctx.valid) == 1 else list(
+                    ctx.x_ref.new_tensor(w)[:, :, None, None].unbind(0)))
         self._plan_forward_diffusion()
 
     def _plan_forward_diffusion(self) -> None:
@@ -114,19 +117,18 @@ class MixingScheduler:
                 self._inject_after, self._inject_t = i, t  # after step k = i the sample sits at timestep ts[i]
                 return
 
-    def weights(self) -> Tensor:
-        """(K, B) weight of the reference after steps k = 1..K for the configured mixer (0 where invalid)."""
+    def weights(self) -> list[list[float]]:
+        """K x B weight of the reference after steps k = 1..K for the configured mixer (0 where invalid)."""
         ctx, cfg, n = self.context, self.cfg, self.n_steps
-        dtype, device = ctx.a_max.dtype, ctx.a_max.device
         if cfg.mixer in ("none", "forward_diffuse"):
-            return torch.zeros(n, ctx.a_max.shape[0], dtype=dtype, device=device)
-        on = ctx.valid.to(dtype)                       # (B,) 1 where the reference is usable
+            return [[0.0] * len(ctx.valid) for _ in range(n)]
         if cfg.mixer == "teleop":
-            return on.expand(n, -1).clone()
+            return [[float(v) for v in ctx.valid] for _ in range(n)]
         if cfg.mixer == "switch":
-            late = torch.tensor([float(k / n > cfg.switch_step_fraction) for k in range(1, n + 1)], dtype=dtype)
-            return torch.outer(late.to(device), on * (ctx.u < cfg.switch_u).to(dtype))
-        return torch.outer(_cosine_ramps(n, dtype, device), on * ctx.a_max)  # daim, Eq. 12
+            slow = [float(v and u < cfg.switch_u) for v, u in zip(ctx.valid, ctx.u)]
+            return [[s if k / n > cfg.switch_step_fraction else 0.0 for s in slow] for k in range(1, n + 1)]
+        gain = [a if v else 0.0 for v, a in zip(ctx.valid, ctx.a_max)]
+        return [[ramp * g for g in gain] for ramp in _cosine_ramps(n)]  # daim, Eq. 12
 
     def step(self, model_output, timestep, sample, *args, **kwargs):
         out = self.inner.step(model_output, timestep, sample, *args, **kwargs)
@@ -148,20 +150,39 @@ class MixingScheduler:
         self.k += 1
         ctx = self.context
         if self.cfg.mixer == "forward_diffuse":
-            if self.k == self._inject_after and bool(ctx.valid.any()):
+            if self.k == self._inject_after and any(ctx.valid):
                 t = torch.full((x_hat.shape[0],), self._inject_t, dtype=torch.long, device=x_hat.device)
                 ref = ctx.x_ref.to(x_hat.dtype).expand_as(x_hat)
                 noised = self.inner.add_noise(ref, torch.randn_like(ref), t)
-                return torch.where(ctx.valid[:, None, None], noised, x_hat)
+                valid = torch.tensor(ctx.valid, device=x_hat.device)
+                return torch.where(valid[:, None, None], noised, x_hat)
             return x_hat
         if not self._any_weight:
             return x_hat
         # Eq. 11, x^ + a (x_ref - x^), as a lerp: exactly x^ where a = 0 and exactly x_ref where a = 1
         # (the reference is finite: zeros where invalid)
-        return torch.lerp(x_hat, ctx.x_ref, self._weights[self.k - 1])  # (B, H, A), (B, 1, A), (B, 1, 1)
+        return torch.lerp(x_hat, ctx.x_ref, self._step_weights[self.k - 1])  # (B, H, A), (B, 1, A), a or (B, 1, 1)
 
 
 # ---- action normalisation (the reference must live where the policy denoises) ----------------------
+
+class AffineActionNormalizer:
+    """env action -> policy-normalised action as one ``addcmul``: x * scale + offset, (..., A) -> (..., A).
+
+    LeRobot's ``MIN_MAX`` (2 (x - min) / (max - min) - 1) and ``MEAN_STD`` ((x - mean) / (std + eps)) are
+    affine; folded into one operator (coefficients in float64) they agree with LeRobot's normaliser to
+    float32 round-off. A constant action dimension (max == min, std == 0) maps to LeRobot's value for an
+    action at that constant (-1, resp. 0) whatever the reference says, where LeRobot's eps division would
+    send any other value to ~1e8."""
+
+    def __init__(self, scale: Tensor, offset: Tensor):
+        self.scale, self.offset = scale, offset  # (A,), (A,)
+
+    def __call__(self, x: Tensor) -> Tensor:
+        if self.scale.dtype != x.dtype or self.scale.device != x.device:
+            self.scale, self.offset = self.scale.to(x), self.offset.to(x)
+        return torch.addcmul(self.offset, x, self.scale)
+
 
 def action_normalizer_from_stats(stats: dict, mode: str, eps: float = 1e-8) -> Callable[[Tensor], Tensor]:
     """env action -> policy-normalised action, LeRobot's formulas (``MIN_MAX``, ``MEAN_STD``, ``IDENTITY``)."""
@@ -169,13 +190,15 @@ def action_normalizer_from_stats(stats: dict, mode: str, eps: float = 1e-8) -> C
     if mode == "IDENTITY":
         return lambda x: x
     if mode == "MIN_MAX":
-        lo, hi = torch.as_tensor(stats["min"]), torch.as_tensor(stats["max"])
-        denom = hi - lo
-        denom = torch.where(denom == 0, torch.full_like(denom, eps), denom)
-        return lambda x: 2.0 * (x - lo.to(x)) / denom.to(x) - 1.0
+        lo, hi = (torch.as_tensor(stats[k], dtype=torch.float64) for k in ("min", "max"))
+        const = hi == lo
+        denom = torch.where(const, torch.ones_like(lo), hi - lo)
+        scale = torch.where(const, 0.0, 2.0 / denom)
+        return AffineActionNormalizer(scale.float(), (-lo * scale - 1.0).float())
     if mode == "MEAN_STD":
-        mean, std = torch.as_tensor(stats["mean"]), torch.as_tensor(stats["std"])
-        return lambda x: (x - mean.to(x)) / (std.to(x) + eps)
+        mean, std = (torch.as_tensor(stats[k], dtype=torch.float64) for k in ("mean", "std"))
+        scale = torch.where(std == 0, 0.0, 1.0 / (std + eps))
+        return AffineActionNormalizer(scale.float(), (-mean * scale).float())
     raise ValueError(f"action normalisation {mode!r} is not supported by the DAIM hook (MIN_MAX, MEAN_STD, IDENTITY)")
 
 
@@ -220,8 +243,8 @@ class DAIMHandle:
         self.model.noise_scheduler = self.scheduler
         policy.predict_action_chunk = self.predict_action_chunk
         policy.select_action = self.select_action
-        self.last_valid: Tensor | None = None
-        self.last_a_max: Tensor | None = None
+        self.last_valid: list[bool] | None = None   # B, of the last chunk
+        self.last_a_max: list[float] | None = None  # B, of the last chunk
         self.n_chunks = 0
         self.n_flushes = 0
         self._warned_missing = False
@@ -242,7 +265,7 @@ class DAIMHandle:
     def last_alpha(self) -> Tensor | None:
         """(B,) weight applied at the last denoising step of the last chunk (what the executed action saw)."""
         sched = self.scheduler
-        return sched._weights[sched.k - 1, :, 0, 0] if sched._weights is not None and sched.k else None
+        return torch.tensor(sched._weights[sched.k - 1], dtype=torch.float32) if sched._weights and sched.k else None
 
     def detach(self) -> None:
         self.model.noise_scheduler = self.scheduler.inner
@@ -250,32 +273,32 @@ class DAIMHandle:
         self.policy.select_action = self._orig_select
 
     def build_context(self, batch: dict) -> MixContext | None:
-        """Reference, validity and dynamics of this batch; None when the batch carries no reference."""
+        """Reference, validity and dynamics of this batch; None when the batch carries no reference.
+
+        The per-element bookkeeping (validity, |v|, |w|, Eqs. 13-14) runs in plain Python on ``tolist()``
+        values: measured inside the sampling loop, after the encoder and UNet have evicted the caches, each
+        torch or numpy operator the UNet does not itself use costs 10-60 us, and the same bookkeeping as
+        tensor operators took ~240 us of a 9 ms chunk. Only the reference is normalised with torch."""
         if TELEOP_ACTION_KEY not in batch:
             if not self._warned_missing and self.cfg.mixer != "none":
                 _log.warning("DAIM is attached but the batch has no %r: running the policy alone "
                              "(attach an operator to the env)", TELEOP_ACTION_KEY)
                 self._warned_missing = True
             return None
-        # the per-element bookkeeping in numpy (a handful of values: numpy's per-call cost is a fraction of
-        # torch's); only the reference itself is normalised with torch, on the batch's device
-        ref, valid, device = _reference(batch)
-        x_ref = self.action_normalizer(_to_device(torch.from_numpy(ref), device))[:, None, :]
+        ref, valid = _reference(batch)                       # (B, A), B
+        x_ref = self.action_normalizer(ref)[:, None, :]       # (B, 1, A)
         if OBJECT_DYNAMICS_KEY in batch:
-            dyn = _as_numpy(batch[OBJECT_DYNAMICS_KEY], np.float64).reshape(ref.shape[0], -1)[:, -6:]
-            speeds = np.sqrt(np.square(dyn).reshape(-1, 2, 3).sum(axis=-1))  # (B, 2): |v| m/s, |w| rad/s
+            speeds = [(math.hypot(*row[-6:-3]), math.hypot(*row[-3:]))  # |v| m/s, |w| rad/s
+                      for row in _rows(batch[OBJECT_DYNAMICS_KEY], len(valid))]
         elif self.cfg.mixer in ("daim", "switch"):
             raise KeyError(f"the {self.cfg.mixer!r} mixer needs the object's velocity under {OBJECT_DYNAMICS_KEY!r} "
                            "(operator_wrapper adds it; dynamics_source='estimate' when the state is not privileged)")
         else:
-            speeds = np.zeros((ref.shape[0], 2))
+            speeds = [(0.0, 0.0)] * len(valid)
         cfg = self.cfg
-        u = speeds[:, 0] * (cfg.beta_v / cfg.v0) + speeds[:, 1] * (cfg.beta_w / cfg.w0)   # Eq. 14
-        a_max = 1.0 / (1.0 + np.exp(np.minimum(u - cfg.u0, 700.0)))     # Eq. 13: sigmoid(u0 - u), no overflow
-        a_max = np.where(np.isnan(a_max), 0.0, a_max)                      # unknown dynamics: the policy alone
-        return MixContext(x_ref=x_ref, valid=_to_device(torch.from_numpy(valid), device),
-                          a_max=_to_device(torch.from_numpy(a_max.astype(np.float32)), device),
-                          u=_to_device(torch.from_numpy(u.astype(np.float32)), device))
+        u = [v * (cfg.beta_v / cfg.v0) + w * (cfg.beta_w / cfg.w0) for v, w in speeds]  # Eq. 14
+        a_max = [_sigmoid(cfg.u0 - x) for x in u]                                     # Eq. 13
+        return MixContext(x_ref=x_ref, valid=valid, a_max=a_max, u=u)
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict, noise: Tensor | None = None, **kwargs) -> Tensor:
@@ -299,42 +322,40 @@ class DAIMHandle:
         queues = getattr(self.policy, "_queues", None)
         if self.cfg.mixer == "none" or not queues or ACTION_KEY not in queues or len(queues[ACTION_KEY]) == 0:
             return  # the policy alone ignores the reference: its chunks stay valid whatever the glove does
-        now, was = _batch_validity(batch), self.last_valid
-        if (was is None) != (now is None) or (now is not None and was is not None
-                                              and (now.shape != was.shape or bool((now != was).any()))):
+        if _batch_validity(batch) != self.last_valid:
             queues[ACTION_KEY].clear()
             self.n_flushes += 1
 
 
-def _as_numpy(x, dtype) -> np.ndarray:
-    """A batch entry (tensor on any device, array or list) as a numpy array of ``dtype`` (read it only)."""
-    if isinstance(x, Tensor):
-        x = x.detach().cpu().numpy()
-    return np.asarray(x, dtype=dtype)
+def _rows(x, n_rows: int) -> list[list[float]]:
+    """A batch entry (tensor on any device, array or list) as n_rows Python lists (the trailing dims flattened)."""
+    return torch.as_tensor(x).reshape(n_rows, -1).tolist()
 
 
-def _to_device(x: Tensor, device: torch.device) -> Tensor:
-    return x if device.type == "cpu" else x.to(device)
+def _sigmoid(x: float) -> float:
+    """sigmoid(x), 0 for NaN (unknown dynamics: the policy alone), no overflow."""
+    if math.isnan(x):
+        return 0.0
+    return 1.0 / (1.0 + math.exp(min(-x, 700.0)))
 
 
-def _reference(batch: dict) -> tuple[np.ndarray, np.ndarray, torch.device]:
-    """The batch's teleop reference (B, A) float32 (zeros where unusable), which elements have a usable
-    one (B,) bool (finite and flagged valid), and the device the reference came on."""
-    ref_t = torch.as_tensor(batch[TELEOP_ACTION_KEY])
-    if ref_t.ndim == 3:  # (B, n_obs_steps, A): the newest
-        ref_t = ref_t[:, -1]
-    ref = _as_numpy(ref_t, np.float32)
-    valid = np.isfinite(ref).all(axis=-1)
+def _reference(batch: dict) -> tuple[Tensor, list[bool]]:
+    """The batch's teleop reference (B, A) float32 (zeros where unusable, on the device it came on) and which
+    elements have a usable one (finite and flagged valid)."""
+    ref = torch.as_tensor(batch[TELEOP_ACTION_KEY])
+    if ref.ndim == 3:  # (B, n_obs_steps, A): the newest
+        ref = ref[:, -1]
+    ref = ref.to(torch.float32)
+    valid = [all(map(math.isfinite, row)) for row in ref.tolist()]
     if TELEOP_VALID_KEY in batch:
-        valid &= _as_numpy(batch[TELEOP_VALID_KEY], np.float64).reshape(ref.shape[0], -1)[:, -1] > 0.5
-    return np.where(valid[:, None], ref, np.float32(0.0)), valid, ref_t.device
+        valid = [v and row[-1] > 0.5 for v, row in zip(valid, _rows(batch[TELEOP_VALID_KEY], len(valid)))]
+    if not all(valid):
+        ref = torch.where(torch.tensor(valid, device=ref.device)[:, None], ref, 0.0)
+    return ref, valid
 
 
-def _batch_validity(batch: dict) -> Tensor | None:
-    if TELEOP_ACTION_KEY not in batch:
-        return None
-    _, valid, device = _reference(batch)
-    return _to_device(torch.from_numpy(valid), device)
+def _batch_validity(batch: dict) -> list[bool] | None:
+    return _reference(batch)[1] if TELEOP_ACTION_KEY in batch else None
 
 
 def attach_daim(policy, cfg: DAIMConfig | None = None, action_normalizer: Callable[[Tensor], Tensor] | None = None,

@@ -144,6 +144,11 @@ def test_bad_cloud_values_name_the_feature_and_shape():
     cloud[0, 1, 7, 2] = float("nan")
     with pytest.raises(ValueError, match=r"observation\.point_cloud.*1 NaN/inf.*\(1300, 3\)"):
         check_point_cloud(cloud)
+    cloud[0, 1, 7, 2] = float("inf")
+    cloud[0, 0, 3, 0] = -float("inf")  # +inf and -inf: the quick sum test sees NaN
+    with pytest.raises(ValueError, match=r"observation\.point_cloud.*2 NaN/inf"):
+        check_point_cloud(cloud)
+    check_point_cloud(torch.full((1, 1300, 3), 3e38))  # finite, though its float32 sum overflows
     step = PointCloudProcessorStep()
     with pytest.raises(ValueError, match=r"observation\.point_cloud.*missing"):
         step.observation({"observation.state": torch.zeros(1, 30)})

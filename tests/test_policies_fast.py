@@ -413,7 +413,9 @@ def test_frame_cache_online_same_actions_one_frame_per_chunk():
         for frame in frames:
             a = cached.select_action(dict(frame), noise=noise)
             b = plain.select_action(dict(frame), noise=noise)
-            torch.testing.assert_close(a, b, rtol=0, atol=1e-6)
+            # float32 round-off only: the cached policy encodes 1300 points per GEMM, the plain one 2600,
+            # and MKL's summation order depends on the width (a reused wrong frame would differ by ~0.1)
+            torch.testing.assert_close(a, b, rtol=0, atol=2e-5)
     # plain: 2 frames per chunk; cached: the first chunk's duplicated frame once, then the prefetched
     # frame one tick early + the chunk's newest frame (the prefetch after the last chunk included)
     assert n_plain["frames"] == 2 * 3

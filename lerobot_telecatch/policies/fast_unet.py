@@ -33,6 +33,8 @@ import torch
 import torch.nn.functional as F  # noqa: N812
 from torch import Tensor, nn
 
+from .param_watch import ParameterWatch
+
 
 class GemmConv1d(nn.Module):
     """``nn.Conv1d`` (groups=1, dilation=1) as pad + unfold + GEMM. (B, C, L) -> (B, O, L')."""
@@ -311,20 +313,10 @@ class PackedUnet1d:
 
     def __init__(self, unet: nn.Module):
         self.unet = unet
-        self._entries: list | None = None  # (module._parameters, name, tensor) of every UNet parameter
-        self._versions: list | None = None
+        self._watch = ParameterWatch(unet)
         self._t_cache: dict = {}
 
     # ---- packing
-    def _weights_state(self) -> list:
-        return [(p._version, p.data_ptr()) for _, _, p in self._entries]
-
-    def _stale(self) -> bool:
-        # ``unet.parameters()`` costs ~0.2 ms here; the stored entries are checked in ~25 us
-        if self._entries is None or any(params.get(name) is not p for params, name, p in self._entries):
-            return True
-        return self._weights_state() != self._versions
-
     def _pack(self) -> None:
         unet = self.unet
         with torch.no_grad():
@@ -351,11 +343,9 @@ class PackedUnet1d:
     def refresh(self) -> None:
         """Re-pack if a UNet parameter was modified in place (its version counter moved), re-assigned
         (``module.weight = ...``) or moved (``.data`` / device) since the last pack."""
-        if self._stale():
-            self._entries = [(mod._parameters, name, p) for mod in self.unet.modules()
-                             for name, p in mod._parameters.items() if p is not None]
+        if self._watch.changed():
             self._pack()
-            self._versions = self._weights_state()
+            self._watch.mark()
 
     # ---- FiLM conditioning
     def time_film(self, timesteps: Tensor) -> Tensor:

@@ -21,6 +21,7 @@ computation per frame).
 """
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,6 +44,7 @@ from lerobot.utils.import_utils import require_package
 
 from ..daim.schedule import DAIMConfig
 from .fast_unet import fast_conditional_sample
+from .param_watch import ParameterWatch
 from .pointcloud_encoder import EncoderOutput, gather_points, reconstruction_loss
 
 OBS_POINT_CLOUD = "observation.point_cloud"
@@ -63,7 +65,9 @@ def check_point_cloud(cloud, key: str = OBS_POINT_CLOUD, n_points: int = 1300, c
         raise point_cloud_error(key, n_points, f"got a {type(cloud).__name__}, not a tensor")
     if cloud.dim() < 2 or tuple(cloud.shape[-2:]) != (n_points, 3):
         raise point_cloud_error(key, n_points, f"got shape {tuple(cloud.shape)}")
-    if check_finite and not bool(torch.isfinite(cloud).all()):
+    # the sum first: one reduction (~25 us inside a sampling loop, where isfinite + all cost ~75 us); NaN or
+    # inf make it non-finite, and only then (or on a finite overflow) the exact per-element test runs
+    if check_finite and not math.isfinite(float(cloud.sum())) and not bool(torch.isfinite(cloud).all()):
         n_bad = int((~torch.isfinite(cloud)).sum())
         raise point_cloud_error(key, n_points, f"contains {n_bad} NaN/inf values")
 
@@ -146,18 +150,11 @@ class _FrameFeatureCache:
     def __init__(self, encoder: nn.Module, size: int):
         self.encoder, self.size = encoder, max(int(size), 1)
         self.entries: list[tuple[Tensor, Tensor]] = []  # (frame clone, feature), newest last
-        self._params = None
-        self._state = None
-
-    def _current_state(self):
-        return [(p._version, p.data_ptr()) for _, _, p in self._params]
+        self._watch = ParameterWatch(encoder)
 
     def _check_weights(self) -> None:
-        params = self._params
-        if params is None or any(d.get(n) is not p for d, n, p in params) or self._current_state() != self._state:
-            self._params = [(m._parameters, n, p) for m in self.encoder.modules()
-                            for n, p in m._parameters.items() if p is not None]
-            self._state = self._current_state()
+        if self._watch.changed():
+            self._watch.mark()
             self.entries = []
 
     def _lookup(self, frame: Tensor) -> Tensor | None:
@@ -252,12 +249,12 @@ class PointCloudDiffusionModel(DiffusionModel):
     def point_features(self, cloud: Tensor) -> Tensor:
         """f^g of each frame, (B, T, N, 3) normalised clouds -> (B, T, d); at inference with
         ``cache_frame_features`` a frame already encoded (same content, same encoder weights) is reused."""
-        if not self._use_frame_cache():
-            return self.encode_point_cloud(cloud).global_feature
         check_point_cloud(cloud, self.config.point_cloud_key, self.config.num_points)
         if cloud.dim() == 3:
             cloud = cloud.unsqueeze(1)
-        return self._frame_cache().features(cloud, lambda c: self.encode_point_cloud(c).global_feature)
+        if not self._use_frame_cache():
+            return self._encode(cloud).global_feature
+        return self._frame_cache().features(cloud, lambda c: self._encode(c).global_feature)
 
     def prefetch_point_features(self, frame: Tensor) -> None:
         """Encode one (B, N, 3) frame now (inference) so a later chunk that still sees it reuses it."""
@@ -270,6 +267,10 @@ class PointCloudDiffusionModel(DiffusionModel):
         check_point_cloud(cloud, self.config.point_cloud_key, self.config.num_points)
         if cloud.dim() == 3:
             cloud = cloud.unsqueeze(1)  # (B, N, 3) -> (B, 1, N, 3)
+        return self._encode(cloud, with_recon)
+
+    def _encode(self, cloud: Tensor, with_recon: bool = False) -> EncoderOutput:
+        """``encode_point_cloud`` of a (B, T, N, 3) cloud already checked (one finiteness pass a chunk)."""
         b, t = cloud.shape[:2]
         out = self.pc_encoder(cloud.flatten(0, 1), with_recon=with_recon)  # over (B*T, N, 3)
         recon = None if out.recon is None else out.recon.unflatten(0, (b, t))

@@ -10,8 +10,8 @@ Shapes: B = batch (times observation steps), N = points, C = channels, d = featu
   noise, no reconstruction.
 
 Inference (no autograd): both encoders compute only the pooled global feature, through
-``PointMLP.max_pooled``: each Linear + LayerNorm as one GEMM on [r x, r] with weights folded from the
-LayerNorm (its statistics from a small (d+1)-wide GEMM, see ``_folded_layers``), intermediates in reused
+``PointMLP.max_pooled``: channel-major, each Linear + LayerNorm as one GEMM on [r x; r] with weights folded
+from the LayerNorm (its statistics from a small (d+1)-wide GEMM, see ``_folded_layers``), intermediates in reused
 per-thread buffers (at batch 1 the (2 x 1300, 256) output is 2.7 MB, and glibc serves every such fresh
 allocation by mmap with page faults: ~3 ms on top of a ~1.3 ms encoder, measured here), and the last
 ReLU applied after the max-pool. The same feature as ``forward`` + pooling to float32 round-off
@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import torch
 from torch import Tensor, nn
+
+from .param_watch import ParameterWatch
 
 
 class PointMLP(nn.Module):
@@ -56,17 +58,16 @@ class PointMLP(nn.Module):
 
     # ---- inference path
     def _folded_layers(self) -> list[tuple[Tensor, Tensor, Tensor, float]]:
-        """Per layer (Linear W, b -> LayerNorm gamma, beta), from float64 algebra on the weights:
-        ``rt`` ((d+1, k), |[x, 1] @ rt|^2 = the LayerNorm variance of W x + b) and ``w_ext``
-        ((d+1, C), [r x, r] @ w_ext + beta = LayerNorm(W x + b) for r = 1/sqrt(var + eps)).
+        """Per layer (Linear W, b -> LayerNorm gamma, beta), from float64 algebra on the weights, in the
+        channel-major orientation of ``max_pooled`` (points as columns): ``r_mat`` ((k, d+1),
+        |r_mat [x; 1]|^2 = the LayerNorm variance of W x + b), ``w_ext`` ((C, d+1),
+        w_ext [r x; r] + beta = LayerNorm(W x + b) for r = 1/sqrt(var + eps)) and beta as (C, 1).
         With Wc = W - mean_c(W), bc = b - mean(b): W x + b - mean = Wc x + bc, so the variance is
         |[Wc bc] [x; 1]|^2 / C = |R [x; 1]|^2 / C for the QR factor R of [Wc bc] (a sum of squares: no
         cancellation), and the normalised, affine output is gamma * r * (Wc x + bc) + beta. Cached;
         recomputed when a parameter changes."""
-        entries = [(m._parameters, n, p) for m in self.net for n, p in m._parameters.items() if p is not None]
-        state = [(id(p), p._version, p.data_ptr()) for _, _, p in entries]
         cached = self.__dict__.get("_folded")
-        if cached is not None and cached[0] == state:
+        if cached is not None and not cached[0].changed():
             return cached[1]
         layers = []
         with torch.no_grad(), torch.inference_mode(False):
@@ -81,33 +82,37 @@ class PointMLP(nn.Module):
                 r = torch.linalg.qr(torch.cat([wc, bc[:, None]], 1), mode="r").R   # (k, d+1)
                 gamma = ln.weight.detach().double() if ln.weight is not None else w.new_ones(c)
                 beta = ln.bias.detach() if ln.bias is not None else lin.weight.new_zeros(c)
-                w_ext = torch.cat([(gamma[:, None] * wc).t(), (gamma * bc)[None]], 0)   # (d+1, C)
+                w_ext = torch.cat([gamma[:, None] * wc, (gamma * bc)[:, None]], 1)     # (C, d+1)
                 dtype = lin.weight.dtype
-                layers.append(((r.t() / c ** 0.5).to(dtype).contiguous(), w_ext.to(dtype).contiguous(),
-                               beta.clone(), float(ln.eps)))
-        self.__dict__["_folded"] = (state, layers)
+                layers.append(((r / c ** 0.5).to(dtype).contiguous(), w_ext.to(dtype).contiguous(),
+                               beta[:, None].clone(), float(ln.eps)))
+        watch = ParameterWatch(self.net)
+        watch.mark()
+        self.__dict__["_folded"] = (watch, layers)
         return layers
 
     def _buffers_for(self, rows: int, like: Tensor, layers) -> list[Tensor]:
-        key = (rows, like.dtype, like.device, tuple(w.shape for _, w, _, _ in layers))
+        key = (rows, like.dtype, like.device, tuple(w.shape for _, w, _, _ in layers))  # w: (C, d+1)
         cache = getattr(self._local, "buffers", None)
         if cache is None or cache[0] != key:
             opts = dict(dtype=like.dtype, device=like.device)
             with torch.inference_mode(False):  # normal tensors: writable both in and outside inference mode
-                ext = [torch.empty(rows, w.shape[0], **opts) for _, w, _, _ in layers]   # [x, 1] per layer
-                tmp = [torch.empty(rows, rt.shape[1], **opts) for rt, _, _, _ in layers]
-                rstd = torch.empty(rows, 1, **opts)
-                out = torch.empty(rows, layers[-1][1].shape[1], **opts)
+                ext = [torch.empty(w.shape[1], rows, **opts) for _, w, _, _ in layers]   # [x; 1] per layer
+                tmp = [torch.empty(rm.shape[0], rows, **opts) for rm, _, _, _ in layers]
+                rstd = torch.empty(1, rows, **opts)
+                out = torch.empty(layers[-1][1].shape[0], rows, **opts)
             cache = self._local.buffers = (key, (ext, tmp, rstd, out))
         return cache[1]
 
     def max_pooled(self, points: Tensor) -> Tensor:
         """``max_pool_points(self(points))`` without autograd: (B, N, 3) -> (B, C), equal to float32
-        round-off. Per layer: the LayerNorm statistics from a small GEMM (``_folded_layers``), then one
-        GEMM gives the normalised, affine output directly (no LayerNorm pass over the (B*N, C) tensor);
-        all intermediates in reused per-thread buffers (at batch 1 the last one is 2.7 MB, and glibc
-        serves every such fresh allocation by mmap with page faults); the last ReLU after the max-pool
-        (exact: ReLU is monotone, max_i relu(x_i) = relu(max_i x_i))."""
+        round-off. Channel-major (points are columns: the (C, B*N) output is reduced along its contiguous
+        axis, ~90 us faster at batch 1 than the point-major layout). Per layer: the LayerNorm statistics
+        from a small GEMM (``_folded_layers``), then one GEMM gives the normalised, affine output directly
+        (no LayerNorm pass over the (C, B*N) tensor); all intermediates in reused per-thread buffers (at
+        batch 1 the last one is 2.7 MB, and glibc serves every such fresh allocation by mmap with page
+        faults); the last ReLU after the max-pool (exact: ReLU is monotone, max_i relu(x_i) =
+        relu(max_i x_i))."""
         if torch.is_grad_enabled() and (points.requires_grad or any(p.requires_grad for p in self.parameters())):
             return max_pool_points(self(points))
         rows = points.shape[:-1].numel()  # all points of all clouds
@@ -116,17 +121,18 @@ class PointMLP(nn.Module):
             return max_pool_points(self(points))
         layers = self._folded_layers()
         ext, tmp, rstd, out = self._buffers_for(rows, points, layers)
-        ext[0][:, :-1].copy_(points.reshape(rows, points.shape[-1]))
-        for i, (rt, w_ext, beta, eps) in enumerate(layers):
-            x = ext[i]
-            x[:, -1].fill_(1.0)
-            torch.sum(torch.mm(x, rt, out=tmp[i]).square_(), dim=1, keepdim=True, out=rstd)
-            x.mul_(rstd.add_(eps).rsqrt_())                         # [r x, r]
+        ext[0][:-1].copy_(points.reshape(rows, points.shape[-1]).t())
+        for i, (r_mat, w_ext, beta, eps) in enumerate(layers):
+            x = ext[i]                                                       # (d+1, R)
+            x[-1].fill_(1.0)
+            torch.sum(torch.mm(r_mat, x, out=tmp[i]).square_(), dim=0, keepdim=True, out=rstd)
+            x.mul_(rstd.add_(eps).rsqrt_())                                  # [r x; r]
             if i + 1 < len(layers):
-                torch.addmm(beta, x, w_ext, out=ext[i + 1][:, :-1]).relu_()
+                torch.addmm(beta, w_ext, x, out=ext[i + 1][:-1]).relu_()
             else:
-                torch.addmm(beta, x, w_ext, out=out)
-        return out.view(*points.shape[:-1], -1).amax(dim=-2).relu_()
+                torch.addmm(beta, w_ext, x, out=out)                         # (C, R)
+        pooled = out.view(out.shape[0], -1, points.shape[-2]).amax(dim=-1)  # (C, B')
+        return pooled.t().reshape(*points.shape[:-2], -1).relu_()
 
 
 def max_pool_points(features: Tensor) -> Tensor:

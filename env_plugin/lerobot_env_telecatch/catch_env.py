@@ -202,8 +202,7 @@ class TelecatchEnv(gym.Env):
         d.qpos[idx.object_qpos: idx.object_qpos + 3] = pos
         d.qpos[idx.object_qpos + 3: idx.object_qpos + 7] = _normalized(quat)
         d.qvel[idx.object_dof: idx.object_dof + 3] = lin_vel
-        mujoco.mj_kinematics(m, d)  # the object's orientation; everything else follows below
-        rot = d.xmat[idx.object_body].reshape(3, 3)
+        rot = _free_body_rotation(d.qpos[idx.object_qpos + 3: idx.object_qpos + 7])
         d.qvel[idx.object_dof + 3: idx.object_dof + 6] = rot.T @ np.asarray(ang_vel)
         mujoco.mj_forward(m, d)
 
@@ -368,6 +367,16 @@ def _flat_view(a: np.ndarray) -> np.ndarray:
     if not np.shares_memory(flat, a):
         raise RuntimeError("expected a contiguous MjData array")
     return flat
+
+
+def _free_body_rotation(qpos_quat: np.ndarray) -> np.ndarray:
+    """(3, 3) world rotation of a free body from its joint's qpos quaternion: what ``mj_kinematics``
+    writes to ``xmat`` (it normalises a copy, then converts), without the full pass (~8 us per reset)."""
+    quat = np.array(qpos_quat, dtype=np.float64)
+    mujoco.mju_normalize4(quat)
+    rot = np.empty(9)
+    mujoco.mju_quat2Mat(rot, quat)
+    return rot.reshape(3, 3)
 
 
 def _normalized(quat) -> np.ndarray:

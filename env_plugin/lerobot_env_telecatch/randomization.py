@@ -26,19 +26,54 @@ class Launch:
 
 def random_quat(rng: np.random.Generator) -> np.ndarray:
     """Uniformly distributed unit quaternion (Shoemake)."""
-    u1, u2, u3 = rng.random(3).tolist()  # Python floats: the same arithmetic, cheaper than numpy scalars
+    return _quat_from_uniforms(*rng.random(3).tolist())
+
+
+def _quat_from_uniforms(u1: float, u2: float, u3: float) -> np.ndarray:
     a, b = np.sqrt(1 - u1), np.sqrt(u1)
     q = np.array([a * np.sin(2 * np.pi * u2), a * np.cos(2 * np.pi * u2),
                   b * np.sin(2 * np.pi * u3), b * np.cos(2 * np.pi * u3)])
     return q if q[0] >= 0 else -q
 
 
+def _uniform(u: float, low: float, high: float) -> float:
+    """``Generator.uniform(low, high)`` from the draw ``u`` of ``Generator.random()``: numpy computes
+    low + (high - low) * u, the same two IEEE operations (tests/test_randomization.py checks the values
+    bit for bit against numpy's own calls)."""
+    return low + (high - low) * u
+
+
 def sample_launch(rng: np.random.Generator, palm_pos: np.ndarray, cfg: LaunchConfig) -> Launch:
     """Sample a launch whose ballistic landing point lies in an annulus around the palm.
 
-    The 3-vectors are worked out as Python floats (the same float operations as numpy's, fewer calls);
-    the draws come in a fixed order: radius, angle, height, direction and speed, position noise, spin,
-    orientation."""
+    The draws come in a fixed order: radius, angle, height, direction and speed, position noise, spin,
+    orientation. In the drop and throw modes all of them are uniform doubles, taken from the generator
+    in one ``random(n)`` call (the same stream as one call per draw, ~15 us less per reset); the 3-vectors
+    are worked out as Python floats (the same float operations as numpy's, fewer calls)."""
+    if cfg.mode == "throw_x":  # its direction is an integer draw: one numpy call per draw
+        return _sample_launch_per_call(rng, palm_pos, cfg)
+    px, py, pz = np.asarray(palm_pos, dtype=float).tolist()
+    u = rng.random(14 if cfg.mode == "throw" else 12).tolist()
+    radius = _uniform(u[0], *cfg.landing_radius)
+    angle = _uniform(u[1], 0, 2 * np.pi)
+    landing = [px + radius * np.cos(angle), py + radius * np.sin(angle), pz + LANDING_CLEARANCE]
+    height = _uniform(u[2], *cfg.height)
+    fall_time = math.sqrt(2 * max(height - LANDING_CLEARANCE, 1e-3) / GRAVITY)
+    if cfg.mode == "drop":
+        vx = vy = 0.0
+    else:
+        theta = _uniform(u.pop(3), 0, 2 * np.pi)
+        speed = _uniform(u.pop(3), *cfg.speed)
+        vx, vy = speed * np.cos(theta), speed * np.sin(theta)  # horizontal launch velocity
+    noise = [_uniform(x, -cfg.position_noise, cfg.position_noise) for x in u[3:6]]
+    start = [landing[0] - vx * fall_time + noise[0], landing[1] - vy * fall_time + noise[1], pz + height + noise[2]]
+    ang_vel = np.array([_uniform(x, -cfg.spin, cfg.spin) for x in u[6:9]])
+    return Launch(pos=np.array(start, dtype=float), quat=_quat_from_uniforms(*u[9:12]),
+                  lin_vel=np.array([vx, vy, 0.0], dtype=float), ang_vel=ang_vel, landing=np.array(landing, dtype=float))
+
+
+def _sample_launch_per_call(rng: np.random.Generator, palm_pos: np.ndarray, cfg: LaunchConfig) -> Launch:
+    """``sample_launch`` with one numpy call per draw (any mode)."""
     px, py, pz = np.asarray(palm_pos, dtype=float).tolist()
     radius = rng.uniform(*cfg.landing_radius)
     angle = rng.uniform(0, 2 * np.pi)
@@ -95,11 +130,12 @@ class EpisodeParams:
 def sample_episode_params(rng: np.random.Generator, cfg: RandomizationConfig) -> EpisodeParams:
     if not cfg.enabled:
         return EpisodeParams()
+    u = rng.random(4).tolist()  # one call; the values of four ``rng.uniform`` calls in this order
     return EpisodeParams(
-        object_mass_scale=rng.uniform(*cfg.object_mass_scale),
-        hand_mass_scale=rng.uniform(*cfg.hand_mass_scale),
-        friction_scale=rng.uniform(*cfg.friction_scale),
-        object_scale=rng.uniform(*cfg.object_scale),
+        object_mass_scale=_uniform(u[0], *cfg.object_mass_scale),
+        hand_mass_scale=_uniform(u[1], *cfg.hand_mass_scale),
+        friction_scale=_uniform(u[2], *cfg.friction_scale),
+        object_scale=_uniform(u[3], *cfg.object_scale),
     )
 
 

@@ -1,0 +1,64 @@
+"""The launch and episode-parameter samplers draw their uniforms in one ``Generator.random(n)`` call: the
+values must equal, bit for bit, numpy's own per-draw calls in the documented order (so a seed keeps giving
+the datasets and evaluation tables recorded with the per-call code)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lerobot_env_telecatch.config import LaunchConfig, RandomizationConfig
+from lerobot_env_telecatch.randomization import (
+    _sample_launch_per_call,
+    _uniform,
+    sample_episode_params,
+    sample_launch,
+)
+
+
+def test_uniform_from_random_equals_numpy_uniform():
+    a, b = np.random.default_rng(3), np.random.default_rng(3)
+    for low, high in [(0.0, 1.0), (-0.01, 0.01), (0.5, 1.5), (0.0, 2 * np.pi), (0.95, 1.05), (-3.0, 7.25)]:
+        want = a.uniform(low, high, size=2000)
+        got = [_uniform(u, low, high) for u in b.random(2000).tolist()]
+        assert np.array_equal(want, np.array(got))
+
+
+@pytest.mark.parametrize("mode", ["drop", "throw", "throw_x"])
+def test_sample_launch_equals_one_call_per_draw(mode):
+    cfg = LaunchConfig(mode=mode)
+    palm = np.array([0.01, -0.02, 0.63])
+    for seed in range(300):
+        a, b = np.random.default_rng(seed), np.random.default_rng(seed)
+        fast, ref = sample_launch(a, palm, cfg), _sample_launch_per_call(b, palm, cfg)
+        for field in ("pos", "quat", "lin_vel", "ang_vel", "landing"):
+            assert np.array_equal(getattr(fast, field), getattr(ref, field)), (seed, field)
+        assert a.random() == b.random()  # the generators are left in the same state
+
+
+def test_sample_episode_params_equals_one_call_per_draw():
+    cfg = RandomizationConfig()
+    for seed in range(300):
+        a, b = np.random.default_rng(seed), np.random.default_rng(seed)
+        p = sample_episode_params(a, cfg)
+        want = [b.uniform(*cfg.object_mass_scale), b.uniform(*cfg.hand_mass_scale), b.uniform(*cfg.friction_scale),
+                b.uniform(*cfg.object_scale)]
+        assert [p.object_mass_scale, p.hand_mass_scale, p.friction_scale, p.object_scale] == want
+        assert a.random() == b.random()
+
+
+def test_free_body_rotation_is_mj_kinematics_xmat():
+    import mujoco
+
+    from lerobot_env_telecatch.catch_env import TelecatchEnv, _free_body_rotation
+
+    rng = np.random.default_rng(0)
+    for hand, obj in [("shadow", "teapot"), ("linker16", "ball"), ("linker16", "truck")]:
+        env = TelecatchEnv(hand=hand, object=obj, point_cloud=False)
+        env.reset(seed=1)
+        m, d, idx = env.model, env.data, env.idx
+        for _ in range(50):
+            quat = rng.normal(size=4) * rng.uniform(0.5, 2.0)  # not normalised: mj_kinematics normalises
+            d.qpos[idx.object_qpos + 3: idx.object_qpos + 7] = quat
+            mujoco.mj_kinematics(m, d)
+            assert np.array_equal(_free_body_rotation(d.qpos[idx.object_qpos + 3: idx.object_qpos + 7]),
+                                  d.xmat[idx.object_body].reshape(3, 3))

@@ -195,3 +195,18 @@ def test_mean_std_action_normalizer_matches_lerobot_formula():
     x = torch.tensor([[0.31, 1.0, 0.0], [0.2, -3.0, 0.0]])
     want = (x - stats["mean"]) / (stats["std"] + 1e-8)   # LeRobot's MEAN_STD (the constant dimension at its mean: 0)
     assert torch.allclose(action_normalizer_from_stats(stats, "MEAN_STD")(x), want, atol=1e-5)
+
+
+@pytest.mark.parametrize("mixer", ["daim", "teleop", "switch"])
+def test_batch_of_one_mixes_like_each_element_of_a_batch(policy, mixer):
+    """At B = 1 the weights are Python floats (the live loop's case), else (B, 1, 1) tensors: same blend."""
+    two = _batch(speed=0.05)
+    attach_daim(policy, DAIMConfig(mixer=mixer))
+    out_two = policy.predict_action_chunk(two, noise=_noise())
+    for i in range(2):
+        one = {k: v[i: i + 1] for k, v in two.items()}
+        out_one = policy.predict_action_chunk(one, noise=_noise()[i: i + 1])
+        torch.testing.assert_close(out_one[0], out_two[i], rtol=0, atol=1e-6)
+        if mixer == "teleop":  # alpha = 1 at every step: exactly the reference
+            assert torch.equal(out_one[0], one[TELEOP_ACTION_KEY][0].expand_as(out_one[0]))
+    _plain(policy, two)

@@ -62,3 +62,31 @@ def test_free_body_rotation_is_mj_kinematics_xmat():
             mujoco.mj_kinematics(m, d)
             assert np.array_equal(_free_body_rotation(d.qpos[idx.object_qpos + 3: idx.object_qpos + 7]),
                                   d.xmat[idx.object_body].reshape(3, 3))
+
+
+@pytest.mark.parametrize("hand,obj,mode", [("shadow", "teapot", "throw"), ("linker16", "ball", "drop"),
+                                           ("linker16", "truck", "throw_x"), ("shadow", "cup", "throw")])
+def test_reset_without_forward_gives_the_same_trajectory(hand, obj, mode):
+    """reset computes only positions (no mj_forward): observations, rewards and infos of the episodes that
+    follow equal those after a reset that also ran mj_forward, bit for bit."""
+    import mujoco
+
+    from lerobot_env_telecatch.catch_env import TelecatchEnv
+    from lerobot_env_telecatch.config import CatchConfig
+
+    cfg = CatchConfig(launch=LaunchConfig(mode=mode))
+    envs = [TelecatchEnv(hand=hand, object=obj, config=cfg, point_cloud=True) for _ in range(2)]
+    rng = np.random.default_rng(5)
+    for episode in range(3):
+        first = [env.reset(seed=40 + episode) for env in envs]
+        mujoco.mj_forward(envs[1].model, envs[1].data)  # the reference: a full forward after the reset
+        for key in first[0][0]:
+            assert np.array_equal(first[0][0][key], first[1][0][key]), key
+        for _ in range(envs[0].cfg.episode_steps):
+            action = rng.uniform(-1, 1, envs[0].n_actions)
+            (o0, r0, te0, tr0, i0), (o1, r1, te1, tr1, i1) = (env.step(action) for env in envs)
+            for key in o0:
+                assert np.array_equal(o0[key], o1[key]), key
+            assert (r0, te0, tr0, i0["is_success"], i0["dropped"]) == (r1, te1, tr1, i1["is_success"], i1["dropped"])
+            if te0 or tr0:
+                break

@@ -190,21 +190,30 @@ class TelecatchEnv(gym.Env):
         mujoco.mj_kinematics(m, d)  # positions only (a full mj_forward here would be overwritten below)
         launch_cfg = self.cfg.launch if not (options and "launch" in options) else options["launch"]
         launch = sample_launch(rng, S.palm_pos(d, idx), launch_cfg)
-        self._place_object(launch.pos, launch.quat, launch.lin_vel, launch.ang_vel)
+        self._place_object(launch.pos, launch.quat, launch.lin_vel, launch.ang_vel, positions_only=True)
         self.last_launch = launch
         self.palm_z0 = float(S.palm_pos(d, idx)[2])
         self.target_quat = launch.quat.copy()
         return self._observation(), self._info(n_contacts=0, holding=False)
 
-    def _place_object(self, pos, quat, lin_vel, ang_vel) -> None:
-        """Set the object's free joint (world-frame velocities) and recompute derived quantities."""
+    def _place_object(self, pos, quat, lin_vel, ang_vel, positions_only: bool = False) -> None:
+        """Set the object's free joint (world-frame velocities) and recompute derived quantities: all of
+        them (``mj_forward``), or with ``positions_only`` the poses (``mj_kinematics``: bodies, sites,
+        geoms) and cameras / lights, what a reset's observation, cloud and frame read. The next
+        ``mj_step`` starts with its own ``mj_forward`` from the state alone (its solver's warm start,
+        ``qacc_warmstart``, is only written by a step), so the trajectory is the same bit for bit
+        (tests/test_randomization_draws.py), ~20 us cheaper per reset."""
         m, d, idx = self.model, self.data, self.idx
         d.qpos[idx.object_qpos: idx.object_qpos + 3] = pos
         d.qpos[idx.object_qpos + 3: idx.object_qpos + 7] = _normalized(quat)
         d.qvel[idx.object_dof: idx.object_dof + 3] = lin_vel
         rot = _free_body_rotation(d.qpos[idx.object_qpos + 3: idx.object_qpos + 7])
         d.qvel[idx.object_dof + 3: idx.object_dof + 6] = rot.T @ np.asarray(ang_vel)
-        mujoco.mj_forward(m, d)
+        if positions_only:
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_camlight(m, d)
+        else:
+            mujoco.mj_forward(m, d)
 
     def step(self, action):
         # The same numbers as the straightforward code (``validate_action``, ``to_ctrl``,

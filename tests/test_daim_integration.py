@@ -167,6 +167,7 @@ def test_pipelined_live_loop_executes_the_delayed_schedule_of_eval_teleop(tiny_c
     assert run(cfg) == 0
     summary = json.loads((tmp_path / "live" / "summary.json").read_text())
     assert summary["async_inference"] is True and summary["deadlines"] == 11
+    assert summary["late_plan_ticks"] == 0 and summary["plan_waits"] == 0  # not real time: every plan awaited
     live = np.array([json.loads(x)["action"] for x in (tmp_path / "live" / "frames.jsonl").read_text().splitlines()])
 
     lp = load_policy("dp", tiny_checkpoint, n_action_steps=2)
@@ -179,6 +180,24 @@ def test_pipelined_live_loop_executes_the_delayed_schedule_of_eval_teleop(tiny_c
     assert live.shape == (12, 26)
     np.testing.assert_allclose(live, np.array(delayed), atol=1e-4)  # frames.jsonl rounds to 4 decimals
     assert np.abs(np.array(same_tick[1:]) - np.array(delayed[1:])).max() > 1e-3  # the schedule matters
+
+
+def test_real_time_loop_runs_late_plans_instead_of_stalling(tiny_checkpoint, tmp_path):
+    """At 1 kHz no plan is on time: the loop runs older plans' actions (and waits when none is left)."""
+    from lerobot_telecatch.daim.live import TeleopConfig, run
+
+    cfg = TeleopConfig(operator="expert", policy_path=tiny_checkpoint, episodes=1, episode_length=30, seed=5,
+                       fps=1000.0, realtime=True, async_inference=True, plan_ahead=3, out=str(tmp_path / "fast"))
+    assert run(cfg) == 0
+    summary = json.loads((tmp_path / "fast" / "summary.json").read_text())
+    frames = [json.loads(x) for x in (tmp_path / "fast" / "frames.jsonl").read_text().splitlines()]
+    assert len(frames) == summary["episodes"][0]["steps"] > 0
+    assert summary["late_plan_ticks"] > 0 and summary["episodes"][0]["late_plan_ticks"] == summary["late_plan_ticks"]
+    assert 0 < summary["late_plan_fraction"] <= 1 and summary["plan_waits"] >= 0
+    assert all(np.isfinite(f["action"]).all() for f in frames)
+    indices = [f["plan_index"] for f in frames]
+    assert indices[0] == 0 and max(indices) >= 2 and max(indices) < 3  # never past the plan's last action
+    assert sum(i >= 2 for i in indices) == summary["late_plan_ticks"]
 
 
 def test_lookahead_plan_executes_each_plan_one_tick_later():

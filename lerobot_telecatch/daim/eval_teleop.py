@@ -112,10 +112,11 @@ def policy_step(lp: LoadedPolicy, obs: dict) -> np.ndarray:
     return np.asarray(action.detach().cpu().numpy()[0], dtype=np.float64)
 
 
-def plan_now_and_next(lp: LoadedPolicy, obs: dict) -> tuple[np.ndarray, np.ndarray]:
-    """Plan a fresh chunk on ``obs`` and return its actions for this tick and the next, in env units.
+def plan_ahead(lp: LoadedPolicy, obs: dict, n: int) -> np.ndarray:
+    """Plan a fresh chunk on ``obs`` and return its first ``n`` actions (for this tick and the n - 1 after
+    it), in env units: (n, A).
 
-    The policy must keep >= 2 actions per chunk (``n_action_steps >= 2``); the rest of the chunk is
+    The policy must keep >= n actions per chunk (``n_action_steps >= n``); the rest of the chunk is
     dropped, so every call re-plans. This is what a pipelined controller needs: the chunk planned on
     the observation of tick t is executed from tick t + 1, at its own time index (see ``LookaheadPlan``).
     """
@@ -123,18 +124,23 @@ def plan_now_and_next(lp: LoadedPolicy, obs: dict) -> tuple[np.ndarray, np.ndarr
 
     from lerobot.utils.constants import ACTION
 
-    if lp.policy.config.n_action_steps < 2:
-        raise ValueError(f"plan_now_and_next needs n_action_steps >= 2, the policy keeps "
-                         f"{lp.policy.config.n_action_steps}: load it with n_action_steps=2")
+    if lp.policy.config.n_action_steps < n:
+        raise ValueError(f"plan_ahead(n={n}) needs n_action_steps >= {n}, the policy keeps "
+                         f"{lp.policy.config.n_action_steps}: load it with n_action_steps={n}")
     queue = lp.policy._queues[ACTION]
     queue.clear()  # re-plan on this observation whatever is left of the last chunk
     with torch.no_grad():
-        now = lp.policy.select_action(_policy_batch(lp, obs))  # (1, A) normalised
-        upcoming = queue.popleft()                            # (1, A) the chunk's action for tick t + 1
+        first = lp.policy.select_action(_policy_batch(lp, obs))  # (1, A) normalised
+        rest = [queue.popleft() for _ in range(n - 1)]           # (1, A) each: ticks t + 1 ...
     queue.clear()
-    both = lp.postprocessor(torch.cat([now, upcoming]))       # (2, A) env units
-    both = np.asarray(both.detach().cpu().numpy(), dtype=np.float64)
-    return both[0], both[1]
+    actions = lp.postprocessor(torch.cat([first, *rest]))        # (n, A) env units
+    return np.asarray(actions.detach().cpu().numpy(), dtype=np.float64)
+
+
+def plan_now_and_next(lp: LoadedPolicy, obs: dict) -> tuple[np.ndarray, np.ndarray]:
+    """``plan_ahead`` for this tick and the next."""
+    now, upcoming = plan_ahead(lp, obs, 2)
+    return now, upcoming
 
 
 class LookaheadPlan:

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .late_plans import LatePlanSchedule
 from .schedule import DAIMConfig
 
 _log = logging.getLogger(__name__)
@@ -41,6 +42,10 @@ class TeleopConfig:
     beta_w: float = 0.1
     n_action_steps: int | None = None  # synchronous mode only: actions per chunk (None = the checkpoint's)
     async_inference: bool = True     # the policy in a second process, one tick ahead (re-plans every tick)
+    plan_ahead: int = 4              # async: actions kept per plan, so a late plan's predecessor still has
+                                     # actions for the ticks it covers (daim/late_plans.py)
+    wait_for_plans: bool = False     # async: wait for every plan (eval-teleop --policy_delay_ticks=1 tick for
+                                     # tick); always so with realtime=False
     torch_threads: int = 1           # the policy's intra-op threads (batch-1 chunks are slower with more)
     pin_cores: bool = False          # async, >= 2 cores: the policy on the last core, this loop on the others
                                      # (no measurable effect on this 2-core VM, BENCHMARKS.md)
@@ -148,12 +153,20 @@ class _InProcessController:
     def end_episode(self) -> None:
         pass
 
+    def plan_counts(self) -> dict:
+        return {}
+
+    def plan_index(self) -> int | None:
+        return None
+
     def close(self) -> None:
         pass
 
 
 class _PipelinedController:
-    """The policy in a ``PolicyWorker`` process, one tick ahead (``LookaheadPlan``'s schedule)."""
+    """The policy in a ``PolicyWorker`` process, one tick ahead (``LookaheadPlan``'s schedule when every
+    plan is on time). A late plan does not stall the tick: the newest plan's action for this tick runs
+    (``LatePlanSchedule``), unless ``wait_for_plans``; only a plan with no action left is waited for."""
 
     def __init__(self, cfg: TeleopConfig):
         from .policy_worker import PolicyWorker
@@ -163,31 +176,44 @@ class _PipelinedController:
                              "pipelined loop re-plans at every tick")
         self.loop_cores, worker_cores = split_cores() if cfg.pin_cores else (None, None)
         self.worker = PolicyWorker(cfg.policy_path, _daim_config(cfg), torch_threads=cfg.torch_threads,
-                                   cores=worker_cores)
+                                   cores=worker_cores, n_ahead=cfg.plan_ahead)
         self.needs_point_cloud = self.worker.info.needs_point_cloud
-        self.first: tuple[np.ndarray, float] | None = None      # tick 0's (action, alpha)
-        self.upcoming: tuple[np.ndarray, float] | None = None   # the next tick's
+        self.schedule = LatePlanSchedule(cfg.plan_ahead)
+        self.wait_for_plans = cfg.wait_for_plans or not cfg.realtime
+        self.tick = 0
+        self.submitted_at = 0
+        self.plan_waits = 0  # real-time ticks that had to wait: the newest plan had no action left
 
     def start_episode(self, seed: int, obs: dict) -> None:
         """Before the clock starts: the plan on obs_0 gives tick 0's action and tick 1's."""
         self.worker.reset(seed)
-        now, upcoming, alpha = self.worker.plan(obs)
-        self.first = (now, alpha)
-        self.upcoming = (upcoming, alpha)
+        self.schedule.start(*self.worker.plan(obs))
+        self.tick = 0
 
     def act(self, obs: dict) -> tuple[np.ndarray, float]:
-        if self.first is not None:  # tick 0
-            first, self.first = self.first, None
-            return first
-        if self.worker.in_flight:  # the plan submitted last tick, on last tick's observation
-            _, upcoming, alpha = self.worker.collect()
-            self.upcoming = (upcoming, alpha)
-        action = self.upcoming
-        self.worker.submit(obs)  # planned while the sim executes this tick's action
+        t, worker = self.tick, self.worker
+        self.tick += 1
+        if worker.in_flight:  # the plan submitted at tick ``submitted_at``, on that tick's observation
+            arrived = self.wait_for_plans or worker.ready()
+            if arrived or not self.schedule.has_action_for(t):
+                self.plan_waits += not arrived
+                self.schedule.receive(*worker.collect(), planned_at=self.submitted_at)
+        action = self.schedule.action_for(t)
+        if t > 0 and not worker.in_flight:  # (tick 0 runs the plan on obs_0, made before the clock)
+            worker.submit(obs)  # planned while the sim executes this tick's action
+            self.submitted_at = t
         return action
 
     def end_episode(self) -> None:
         self.worker.drain()
+
+    def plan_counts(self) -> dict:
+        """Ticks that ran a late plan's action (index >= 2) and ticks that had to wait for a plan."""
+        return {"late_plan_ticks": self.schedule.late_ticks, "plan_waits": self.plan_waits}
+
+    def plan_index(self) -> int | None:
+        """The last executed action's index in its plan (1 = on time)."""
+        return self.schedule.last_index
 
     def close(self) -> None:
         self.worker.close()
@@ -202,6 +228,10 @@ def split_cores() -> tuple[set[int] | None, set[int] | None]:
     if len(cores) < 2:
         return None, None
     return set(cores[:-1]), {cores[-1]}
+
+
+def _counts(controller) -> dict:
+    return controller.plan_counts() if controller is not None else {}
 
 
 def _daim_config(cfg: TeleopConfig) -> DAIMConfig:
@@ -246,6 +276,7 @@ def run(cfg: TeleopConfig) -> int:
                     controller.start_episode(seed, obs)
                 clock.restart()
                 missed_before = clock.missed
+                late_before = _counts(controller).get("late_plan_ticks", 0)
                 done, t, info = False, 0, {}
                 while not done:
                     clock.wait()
@@ -265,7 +296,8 @@ def run(cfg: TeleopConfig) -> int:
                     obs, _, terminated, truncated, info = env.step(action)
                     log.write(json.dumps({"episode": ep, "t": t, "x_ref": np.round(ref, 4).tolist(),
                                           "action": np.round(executed, 4).tolist(), "alpha": alpha,
-                                          "teleop_valid": valid}) + "\n")
+                                          "teleop_valid": valid,
+                                          "plan_index": controller.plan_index() if controller else None}) + "\n")
                     if viewer is not None:
                         viewer.sync()
                     t += 1
@@ -273,7 +305,9 @@ def run(cfg: TeleopConfig) -> int:
                 if controller is not None:
                     controller.end_episode()
                 summary["episodes"].append({"seed": seed, "success": bool(info.get("is_success")), "steps": t,
-                                            "missed_deadlines": clock.missed - missed_before})
+                                            "missed_deadlines": clock.missed - missed_before,
+                                            "late_plan_ticks": _counts(controller).get("late_plan_ticks", 0)
+                                            - late_before})
                 if dataset is not None:
                     dataset.save_episode()
     finally:
@@ -286,7 +320,9 @@ def run(cfg: TeleopConfig) -> int:
         if controller is not None:
             controller.close()
     summary.update(ticks=clock.ticks, deadlines=clock.deadlines, missed_deadlines=clock.missed,
-                   missed_fraction=clock.missed_fraction, tick_work_ms=clock.work_ms())
+                   missed_fraction=clock.missed_fraction, tick_work_ms=clock.work_ms(), **_counts(controller))
+    if "late_plan_ticks" in summary:
+        summary["late_plan_fraction"] = summary["late_plan_ticks"] / max(clock.ticks, 1)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     print(json.dumps(summary))
     return 0

@@ -6,10 +6,10 @@ cores at once: while the sim executes tick t's action, the worker plans on tick 
 that plan drives tick t + 1 (``eval_teleop.LookaheadPlan``). A process, not a thread: a batch-1 forward
 is mostly Python dispatch, which a thread would serialise with the sim loop on the GIL.
 
-    worker = PolicyWorker(policy_path, DAIMConfig(mixer="daim"))
+    worker = PolicyWorker(policy_path, DAIMConfig(mixer="daim"), n_ahead=4)
     worker.reset(seed)            # policy.reset() + torch seed (same actions as eval-teleop's episode)
-    now, upcoming, alpha = worker.plan(obs)     # synchronous
-    worker.submit(obs); ...; now, upcoming, alpha = worker.collect()   # asynchronous
+    actions, alpha = worker.plan(obs)     # synchronous: (n_ahead, A) for the observation's tick and after
+    worker.submit(obs); ...; worker.ready(); actions, alpha = worker.collect()   # asynchronous
     worker.close()
 
 Messages over a ``multiprocessing.Pipe`` (spawn context, so the parent's torch/MuJoCo state is not
@@ -64,15 +64,15 @@ def real_time_section(cores: set[int] | None = None):
 
 
 def _serve(conn, policy_path: str, daim_fields: dict, device: str, torch_threads: int,
-           cores: set[int] | None) -> None:
+           cores: set[int] | None, n_ahead: int) -> None:
     try:
         import torch
 
         torch.set_num_threads(torch_threads)
         from .denoise_hook import attach_daim
-        from .eval_teleop import load_policy, plan_now_and_next
+        from .eval_teleop import load_policy, plan_ahead
 
-        lp = load_policy("policy", policy_path, device, n_action_steps=2)
+        lp = load_policy("policy", policy_path, device, n_action_steps=n_ahead)
         handle = attach_daim(lp.policy, DAIMConfig(**daim_fields), preprocessor=lp.preprocessor)
         settle_for_real_time(cores)
         conn.send(("ok", PolicyInfo(lp.needs_point_cloud, lp.policy.config.n_action_steps)))
@@ -93,9 +93,9 @@ def _serve(conn, policy_path: str, daim_fields: dict, device: str, torch_threads
                 torch.manual_seed(int(msg[1]))
                 conn.send(("ok", None))
             elif msg[0] == "plan":
-                now, upcoming = plan_now_and_next(lp, msg[1])
+                actions = plan_ahead(lp, msg[1], n_ahead)
                 alpha = float(handle.last_alpha[0]) if handle.last_alpha is not None else 0.0
-                conn.send(("ok", (now, upcoming, alpha)))
+                conn.send(("ok", (actions, alpha)))
             else:
                 conn.send(("error", f"unknown message {msg[0]!r}"))
         except Exception:  # noqa: BLE001
@@ -106,12 +106,14 @@ class PolicyWorker:
     """A LeRobot diffusion-family checkpoint with a DAIM mixer, served by a child process."""
 
     def __init__(self, policy_path: str, daim: DAIMConfig | None = None, device: str = "cpu",
-                 torch_threads: int = 1, cores: set[int] | None = None, start_timeout_s: float = 120.0):
+                 torch_threads: int = 1, cores: set[int] | None = None, start_timeout_s: float = 120.0,
+                 n_ahead: int = 2):
         ctx = mp.get_context("spawn")
         self._conn, child = ctx.Pipe()
         daim_fields = dataclasses.asdict(daim or DAIMConfig())
         self._proc = ctx.Process(target=_serve, name="telecatch-policy-worker", daemon=True,
-                                 args=(child, str(policy_path), daim_fields, device, torch_threads, cores))
+                                 args=(child, str(policy_path), daim_fields, device, torch_threads, cores,
+                                       int(n_ahead)))
         self._proc.start()
         child.close()
         self._in_flight = False
@@ -133,6 +135,10 @@ class PolicyWorker:
     def in_flight(self) -> bool:
         return self._in_flight
 
+    def ready(self) -> bool:
+        """A plan is in flight and its reply has arrived (``collect`` will not block)."""
+        return self._in_flight and self._conn.poll()
+
     def reset(self, seed: int) -> None:
         self.drain()
         self._conn.send(("reset", int(seed)))
@@ -144,14 +150,14 @@ class PolicyWorker:
         self._conn.send(("plan", {k: np.asarray(v) for k, v in obs.items()}))
         self._in_flight = True
 
-    def collect(self) -> tuple[np.ndarray, np.ndarray, float]:
-        """(action for the tick of the observation, action for the tick after, last DAIM weight)."""
+    def collect(self) -> tuple[np.ndarray, float]:
+        """((n_ahead, A) actions from the observation's tick on, the DAIM weight of the last step)."""
         if not self._in_flight:
             raise PolicyWorkerError("collect() with no plan in flight")
         self._in_flight = False
         return self._reply()
 
-    def plan(self, obs: dict) -> tuple[np.ndarray, np.ndarray, float]:
+    def plan(self, obs: dict) -> tuple[np.ndarray, float]:
         self.submit(obs)
         return self.collect()
 

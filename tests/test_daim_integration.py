@@ -187,13 +187,15 @@ def test_real_time_loop_runs_late_plans_instead_of_stalling(tiny_checkpoint, tmp
     from lerobot_telecatch.daim.live import TeleopConfig, run
 
     cfg = TeleopConfig(operator="expert", policy_path=tiny_checkpoint, episodes=1, episode_length=30, seed=5,
-                       fps=1000.0, realtime=True, async_inference=True, plan_ahead=3, out=str(tmp_path / "fast"))
+                       fps=1000.0, realtime=True, async_inference=True, plan_ahead=3, plan_wait_ms=0.0,
+                       out=str(tmp_path / "fast"))
     assert run(cfg) == 0
     summary = json.loads((tmp_path / "fast" / "summary.json").read_text())
     frames = [json.loads(x) for x in (tmp_path / "fast" / "frames.jsonl").read_text().splitlines()]
     assert len(frames) == summary["episodes"][0]["steps"] > 0
     assert summary["late_plan_ticks"] > 0 and summary["episodes"][0]["late_plan_ticks"] == summary["late_plan_ticks"]
     assert 0 < summary["late_plan_fraction"] <= 1 and summary["plan_waits"] >= 0
+    assert summary["plan_ms"]["p50"] > 0  # the worker's own time per plan
     assert all(np.isfinite(f["action"]).all() for f in frames)
     indices = [f["plan_index"] for f in frames]
     assert indices[0] == 0 and max(indices) >= 2 and max(indices) < 3  # never past the plan's last action

@@ -44,6 +44,8 @@ class TeleopConfig:
     async_inference: bool = True     # the policy in a second process, one tick ahead (re-plans every tick)
     plan_ahead: int = 4              # async: actions kept per plan, so a late plan's predecessor still has
                                      # actions for the ticks it covers (daim/late_plans.py)
+    plan_wait_ms: float = 8.0        # async: how long a tick waits for a plan still in flight before it runs
+                                     # the older plan's action (at most half a tick: its own work must fit)
     wait_for_plans: bool = False     # async: wait for every plan (eval-teleop --policy_delay_ticks=1 tick for
                                      # tick); always so with realtime=False
     torch_threads: int = 1           # the policy's intra-op threads (batch-1 chunks are slower with more)
@@ -165,8 +167,9 @@ class _InProcessController:
 
 class _PipelinedController:
     """The policy in a ``PolicyWorker`` process, one tick ahead (``LookaheadPlan``'s schedule when every
-    plan is on time). A late plan does not stall the tick: the newest plan's action for this tick runs
-    (``LatePlanSchedule``), unless ``wait_for_plans``; only a plan with no action left is waited for."""
+    plan is on time). A plan still in flight at a tick is waited for up to ``plan_wait_ms``; after that
+    the tick runs the newest plan's action for it (``LatePlanSchedule``) instead of stalling, unless
+    ``wait_for_plans``. Only a plan with no action left is waited for without limit."""
 
     def __init__(self, cfg: TeleopConfig):
         from .policy_worker import PolicyWorker
@@ -180,6 +183,7 @@ class _PipelinedController:
         self.needs_point_cloud = self.worker.info.needs_point_cloud
         self.schedule = LatePlanSchedule(cfg.plan_ahead)
         self.wait_for_plans = cfg.wait_for_plans or not cfg.realtime
+        self.plan_wait_s = min(max(cfg.plan_wait_ms, 0.0) / 1e3, 0.5 / cfg.fps)  # at most half a tick
         self.tick = 0
         self.submitted_at = 0
         self.plan_waits = 0  # real-time ticks that had to wait: the newest plan had no action left
@@ -194,7 +198,7 @@ class _PipelinedController:
         t, worker = self.tick, self.worker
         self.tick += 1
         if worker.in_flight:  # the plan submitted at tick ``submitted_at``, on that tick's observation
-            arrived = self.wait_for_plans or worker.ready()
+            arrived = self.wait_for_plans or worker.ready(self.plan_wait_s)
             if arrived or not self.schedule.has_action_for(t):
                 self.plan_waits += not arrived
                 self.schedule.receive(*worker.collect(), planned_at=self.submitted_at)
@@ -209,7 +213,10 @@ class _PipelinedController:
 
     def plan_counts(self) -> dict:
         """Ticks that ran a late plan's action (index >= 2) and ticks that had to wait for a plan."""
-        return {"late_plan_ticks": self.schedule.late_ticks, "plan_waits": self.plan_waits}
+        plan_ms = np.asarray(self.worker.plan_s) * 1e3
+        return {"late_plan_ticks": self.schedule.late_ticks, "plan_waits": self.plan_waits,
+                "plan_ms": {f"p{q}": round(float(np.percentile(plan_ms, q)), 2) for q in (50, 90, 99)}
+                if len(plan_ms) else {}}
 
     def plan_index(self) -> int | None:
         """The last executed action's index in its plan (1 = on time)."""

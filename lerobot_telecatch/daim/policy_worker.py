@@ -23,6 +23,7 @@ import dataclasses
 import gc
 import multiprocessing as mp
 import os
+import time
 import traceback
 
 import numpy as np
@@ -93,9 +94,10 @@ def _serve(conn, policy_path: str, daim_fields: dict, device: str, torch_threads
                 torch.manual_seed(int(msg[1]))
                 conn.send(("ok", None))
             elif msg[0] == "plan":
+                start = time.perf_counter()
                 actions = plan_ahead(lp, msg[1], n_ahead)
                 alpha = float(handle.last_alpha[0]) if handle.last_alpha is not None else 0.0
-                conn.send(("ok", (actions, alpha)))
+                conn.send(("ok", (actions, alpha, time.perf_counter() - start)))
             else:
                 conn.send(("error", f"unknown message {msg[0]!r}"))
         except Exception:  # noqa: BLE001
@@ -117,6 +119,7 @@ class PolicyWorker:
         self._proc.start()
         child.close()
         self._in_flight = False
+        self.plan_s: list[float] = []  # the worker's own time for each plan (preprocess, chunk, postprocess)
         if not self._conn.poll(start_timeout_s):
             self.close()
             raise PolicyWorkerError(f"the policy worker did not load {policy_path} within {start_timeout_s:.0f} s")
@@ -135,9 +138,10 @@ class PolicyWorker:
     def in_flight(self) -> bool:
         return self._in_flight
 
-    def ready(self) -> bool:
-        """A plan is in flight and its reply has arrived (``collect`` will not block)."""
-        return self._in_flight and self._conn.poll()
+    def ready(self, timeout_s: float = 0.0) -> bool:
+        """A plan is in flight and its reply has arrived, or arrives within ``timeout_s`` (then ``collect``
+        does not block)."""
+        return self._in_flight and self._conn.poll(timeout_s)
 
     def reset(self, seed: int) -> None:
         self.drain()
@@ -155,7 +159,9 @@ class PolicyWorker:
         if not self._in_flight:
             raise PolicyWorkerError("collect() with no plan in flight")
         self._in_flight = False
-        return self._reply()
+        actions, alpha, plan_s = self._reply()
+        self.plan_s.append(plan_s)
+        return actions, alpha
 
     def plan(self, obs: dict) -> tuple[np.ndarray, float]:
         self.submit(obs)

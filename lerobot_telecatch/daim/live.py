@@ -9,8 +9,11 @@ shared-autonomy demonstrations (the reference is stored as ``teleop.action``, ne
 ``async_inference`` (the default with a policy): the policy runs in a second process (``PolicyWorker``)
 on the tick's observation while this process steps the sim, and its plan drives the next tick at the
 chunk's time index for that tick (``LookaheadPlan``; ``eval-teleop --policy_delay_ticks=1`` evaluates the
-same schedule). A tick then costs max(sim, policy) instead of their sum. ``async_inference=False`` plans
-and acts on the same observation in this process (``n_action_steps`` actions per chunk).
+same schedule). A tick then costs max(sim, policy) instead of their sum. A plan still in flight at a
+tick is waited for at most ``plan_wait_ms``; then the tick runs the previous plan's action for it
+(``late_plans.LatePlanSchedule``) rather than miss its deadline, and the summary counts such late-plan
+ticks. ``async_inference=False`` plans and acts on the same observation in this process
+(``n_action_steps`` actions per chunk).
 """
 from __future__ import annotations
 

@@ -57,15 +57,15 @@ class _Column:
     chunks: list[np.ndarray]   # each (n_rows_chunk, *shape)
     starts: np.ndarray         # (n_chunks + 1,) first row of each chunk, then total rows
 
-    def take(self, rows: np.ndarray) -> np.ndarray:
-        """Rows (relative indices, any order) -> (len(rows), *shape) copy."""
-        c = np.searchsorted(self.starts, rows, side="right") - 1
-        if c.min() == c.max():
+    def take(self, rows: np.ndarray, ascending: bool = False) -> np.ndarray:
+        """Rows (relative indices, any order; ``ascending``: known sorted) -> (len(rows), *shape) copy."""
+        c = self.starts.searchsorted(rows, side="right") - 1  # (the method: numpy's wrapper costs ~2 us a call)
+        if (c[0] == c[-1]) if ascending else (c.min() == c.max()):
             return self.chunks[c[0]][rows - self.starts[c[0]]]
         return np.stack([self.chunks[ci][r - self.starts[ci]] for ci, r in zip(c, rows, strict=True)])
 
     def row(self, r: int) -> np.ndarray:
-        ci = int(np.searchsorted(self.starts, r, side="right") - 1)
+        ci = int(self.starts.searchsorted(r, side="right")) - 1
         return self.chunks[ci][r - self.starts[ci]]
 
 
@@ -107,6 +107,9 @@ class _FastState:
     ep_to: np.ndarray             # (n_episodes_total,) absolute end (exclusive)
     abs_to_rel: np.ndarray | None  # absolute index -> relative row (-1 absent); None = identity
     delta_indices: dict[str, np.ndarray] | None
+    shared_starts: np.ndarray | None = None  # the chunk starts when every column has the same (the usual case)
+    task_names: list | None = None           # ``meta.tasks.iloc[i].name`` for every task index i
+    ascending_deltas: bool = False           # every key's delta indices sorted (LeRobot's are)
 
 
 _STATES: "weakref.WeakKeyDictionary[object, _FastState | None]" = weakref.WeakKeyDictionary()
@@ -158,7 +161,12 @@ def _build_state(reader) -> _FastState | None:
     delta = None
     if reader.delta_indices is not None:
         delta = {k: np.asarray(v, dtype=np.int64) for k, v in reader.delta_indices.items()}
-    return _FastState(reader.hf_dataset, columns, ep_from, ep_to, abs_to_rel, delta)
+    starts = [col.starts for col in columns.values()]
+    shared = starts[0] if all(np.array_equal(starts[0], st) for st in starts[1:]) else None
+    ascending = delta is not None and all(bool(np.all(np.diff(d) >= 0)) for d in delta.values())
+    tasks = reader._meta.tasks
+    return _FastState(reader.hf_dataset, columns, ep_from, ep_to, abs_to_rel, delta, shared,
+                      [tasks.iloc[i].name for i in range(len(tasks))], ascending)
 
 
 def _state_for(reader) -> _FastState | None:
@@ -181,7 +189,12 @@ def fast_get_item(reader, state: _FastState, idx: int) -> dict:
         idx += n_rows
     if not 0 <= idx < n_rows:
         raise IndexError(f"index {idx} out of range for a dataset of {n_rows} frames")
-    item = {name: _tensor(col.row(idx)) for name, col in state.columns.items()}
+    if state.shared_starts is not None:  # one chunk lookup for every column
+        ci = int(state.shared_starts.searchsorted(idx, side="right")) - 1
+        k = idx - int(state.shared_starts[ci])
+        item = {name: _tensor(col.chunks[ci][k]) for name, col in state.columns.items()}
+    else:
+        item = {name: _tensor(col.row(idx)) for name, col in state.columns.items()}
     if state.delta_indices is not None:
         abs_idx = int(item["index"])
         ep_idx = int(item["episode_index"])
@@ -190,16 +203,13 @@ def fast_get_item(reader, state: _FastState, idx: int) -> dict:
         for key, deltas in state.delta_indices.items():
             wanted = abs_idx + deltas
             padding[f"{key}_is_pad"] = torch.from_numpy((wanted < ep_start) | (wanted >= ep_end))
-            if key in reader._meta.video_keys:
-                continue
-            rows = np.clip(wanted, ep_start, ep_end - 1)
+            rows = np.minimum(np.maximum(wanted, ep_start), ep_end - 1)  # np.clip, without its ~5 us of checks
             if state.abs_to_rel is not None:
-                rows = state.abs_to_rel[rows]
-            queried[key] = torch.from_numpy(state.columns[key].take(rows))
+                rows = state.abs_to_rel[rows]  # (an eligible dataset has no video keys: every key is a column)
+            queried[key] = torch.from_numpy(state.columns[key].take(rows, ascending=state.ascending_deltas))
         item = {**item, **padding}
         item.update(queried)
-    task_idx = int(item["task_index"])
-    item["task"] = reader._meta.tasks.iloc[task_idx].name
+    item["task"] = state.task_names[int(item["task_index"])]
     return item
 
 

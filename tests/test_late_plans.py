@@ -50,3 +50,14 @@ def test_no_action_left_is_an_error_the_loop_must_wait_for():
         sched.receive(_plan(1, 4), 0.0, planned_at=1)
     with pytest.raises(ValueError, match="n_ahead=1"):
         LatePlanSchedule(1)
+
+
+def test_teleop_config_rejects_bad_timing_fields():
+    from lerobot_telecatch.daim.live import TeleopConfig
+
+    with pytest.raises(ValueError, match="plan_ahead=1"):
+        TeleopConfig(plan_ahead=1)
+    with pytest.raises(ValueError, match="plan_wait_ms=-1"):
+        TeleopConfig(plan_wait_ms=-1.0)
+    with pytest.raises(ValueError, match="fps=0"):
+        TeleopConfig(fps=0.0)

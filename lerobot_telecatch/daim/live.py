@@ -45,12 +45,10 @@ class TeleopConfig:
     beta_w: float = 0.1
     n_action_steps: int | None = None  # synchronous mode only: actions per chunk (None = the checkpoint's)
     async_inference: bool = True     # the policy in a second process, one tick ahead (re-plans every tick)
-    plan_ahead: int = 4              # async: actions kept per plan, so a late plan's predecessor still has
-                                     # actions for the ticks it covers (daim/late_plans.py)
-    plan_wait_ms: float = 8.0        # async: how long a tick waits for a plan still in flight before it runs
-                                     # the older plan's action (at most half a tick: its own work must fit)
-    wait_for_plans: bool = False     # async: wait for every plan (eval-teleop --policy_delay_ticks=1 tick for
-                                     # tick); always so with realtime=False
+    plan_ahead: int = 4              # async: actions per plan (while a plan is late its predecessor covers them)
+    plan_wait_ms: float = 8.0        # async: most a tick waits for a late plan (<= half a tick), then older actions
+    wait_for_plans: bool = False     # async: wait for every plan (the exact --policy_delay_ticks=1 schedule)
+                                     # (always so with realtime=False; see daim/late_plans.py)
     torch_threads: int = 1           # the policy's intra-op threads (batch-1 chunks are slower with more)
     pin_cores: bool = False          # async, >= 2 cores: the policy on the last core, this loop on the others
                                      # (no measurable effect on this 2-core VM, BENCHMARKS.md)
@@ -63,6 +61,14 @@ class TeleopConfig:
     record_repo_id: str | None = None  # e.g. "local/telecatch_shared_autonomy": write a LeRobotDataset
     record_root: str | None = None
     out: str = "outputs/teleop"
+
+    def __post_init__(self) -> None:
+        if self.plan_ahead < 2:
+            raise ValueError(f"plan_ahead={self.plan_ahead}: a pipelined plan needs its actions for two ticks at least")
+        if not self.plan_wait_ms >= 0:
+            raise ValueError(f"plan_wait_ms={self.plan_wait_ms}: expected a wait in milliseconds >= 0")
+        if not self.fps > 0:
+            raise ValueError(f"fps={self.fps}: expected a control rate > 0 (Hz)")
 
 
 def dataset_features(env) -> dict:

@@ -87,7 +87,7 @@ def hook_cost_us(reps: int = 2000) -> float:
     batch = {TELEOP_ACTION_KEY: torch.rand(1, 26), TELEOP_VALID_KEY: torch.ones(1, 1),
              OBJECT_DYNAMICS_KEY: torch.tensor([[0.1, 0.0, -0.5, 1.0, 0.0, 0.0]])}
     sched = MixingScheduler(DDIMScheduler(num_train_timesteps=100), DAIMConfig())
-    x, out = torch.randn(1, 16, 26), torch.randn(1, 16, 26)
+    out = torch.randn(1, 16, 26)
     times = []
     for _ in range(reps):
         t = time.perf_counter()

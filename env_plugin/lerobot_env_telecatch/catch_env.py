@@ -11,7 +11,7 @@ import numpy as np
 
 from . import sim_state as S
 from .actions import validate_action
-from .config import CatchConfig, LaunchConfig
+from .config import CatchConfig
 from .objects.base import ObjectModel
 from .point_cloud import CameraConfig, DepthCamera
 from .randomization import (EpisodeParamWriter, NominalParams, noisy_joint_positions, refresh_derived_constants,

@@ -1,7 +1,7 @@
 """The real LeRobot CLIs with our policy type: `lerobot-train --policy.type=dp_u3r` for a few steps on a
 real dataset (no plugin flag: LeRobot's plugin discovery registers the type), then `lerobot-eval` of
-that checkpoint on the telecatch env for 2 episodes. Each CLI start costs ~10-15 s of imports, so the
-pair is marked slow (~60 s on 2 shared cores)."""
+that checkpoint on the telecatch env for 2 episodes. Each CLI start costs ~10-15 s of imports (the pair
+~27 s on the quiet 2-core VM): part of the default suite, as the real CLIs are what users run."""
 from __future__ import annotations
 
 import json
@@ -23,7 +23,6 @@ def _run(args: list[str], timeout: int = 240) -> str:
     return out
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("policy_type", ["dp_u3r"])
 def test_lerobot_train_then_eval(policy_type, policy_dataset_root, tmp_path):
     out_dir = tmp_path / "train"

@@ -218,12 +218,11 @@ def test_lean_writer_settings_write_what_lerobots_writer_writes(tmp_path):
     from lerobot.datasets import dataset_metadata
     from lerobot.datasets.compute_stats import RunningQuantileStats
 
-    originals = (arrow_dataset.generate_fingerprint, dataset_writer.embed_images, dataset_writer.pq,
-                 dataset_metadata.write_stats, RunningQuantileStats._compute_quantiles)
-
     def patched():
         return (arrow_dataset.generate_fingerprint, dataset_writer.embed_images, dataset_writer.pq,
                 dataset_metadata.write_stats, RunningQuantileStats._compute_quantiles)
+
+    originals = patched()
 
     def write(root: Path, lean: bool) -> Path:
         with lean_lerobot_writer(features) if lean else contextlib.nullcontext():

@@ -3,13 +3,18 @@ values must equal, bit for bit, numpy's own per-draw calls in the documented ord
 the datasets and evaluation tables recorded with the per-call code)."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
 from lerobot_env_telecatch.config import LaunchConfig, RandomizationConfig
 from lerobot_env_telecatch.randomization import (
-    _sample_launch_per_call,
+    GRAVITY,
+    LANDING_CLEARANCE,
+    Launch,
     _uniform,
+    random_quat,
     sample_episode_params,
     sample_launch,
 )
@@ -21,6 +26,32 @@ def test_uniform_from_random_equals_numpy_uniform():
         want = a.uniform(low, high, size=2000)
         got = [_uniform(u, low, high) for u in b.random(2000).tolist()]
         assert np.array_equal(want, np.array(got))
+
+
+def _sample_launch_per_call(rng: np.random.Generator, palm_pos: np.ndarray, cfg: LaunchConfig) -> Launch:
+    """The reference: ``sample_launch`` with one numpy call per draw (any mode), as it was written first."""
+    px, py, pz = np.asarray(palm_pos, dtype=float).tolist()
+    radius = rng.uniform(*cfg.landing_radius)
+    angle = rng.uniform(0, 2 * np.pi)
+    landing = [px + radius * np.cos(angle), py + radius * np.sin(angle), pz + LANDING_CLEARANCE]
+    height = rng.uniform(*cfg.height)
+    fall_time = math.sqrt(2 * max(height - LANDING_CLEARANCE, 1e-3) / GRAVITY)
+    if cfg.mode == "drop":
+        direction = (0.0, 0.0)
+        speed = 0.0
+    elif cfg.mode == "throw_x":
+        direction = (rng.choice([-1.0, 1.0]), 0.0)
+        speed = rng.uniform(*cfg.speed)
+    else:
+        theta = rng.uniform(0, 2 * np.pi)
+        direction = (np.cos(theta), np.sin(theta))
+        speed = rng.uniform(*cfg.speed)
+    vx, vy = speed * direction[0], speed * direction[1]  # horizontal launch velocity
+    noise = rng.uniform(-cfg.position_noise, cfg.position_noise, size=3).tolist()
+    start = [landing[0] - vx * fall_time + noise[0], landing[1] - vy * fall_time + noise[1], pz + height + noise[2]]
+    ang_vel = rng.uniform(-cfg.spin, cfg.spin, size=3)
+    return Launch(pos=np.array(start, dtype=float), quat=random_quat(rng), lin_vel=np.array([vx, vy, 0.0], dtype=float),
+                  ang_vel=ang_vel, landing=np.array(landing, dtype=float))
 
 
 @pytest.mark.parametrize("mode", ["drop", "throw", "throw_x"])

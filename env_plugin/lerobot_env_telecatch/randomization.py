@@ -47,13 +47,17 @@ def sample_launch(rng: np.random.Generator, palm_pos: np.ndarray, cfg: LaunchCon
     """Sample a launch whose ballistic landing point lies in an annulus around the palm.
 
     The draws come in a fixed order: radius, angle, height, direction and speed, position noise, spin,
-    orientation. In the drop and throw modes all of them are uniform doubles, taken from the generator
-    in one ``random(n)`` call (the same stream as one call per draw, ~15 us less per reset); the 3-vectors
-    are worked out as Python floats (the same float operations as numpy's, fewer calls)."""
-    if cfg.mode == "throw_x":  # its direction is an integer draw: one numpy call per draw
-        return _sample_launch_per_call(rng, palm_pos, cfg)
+    orientation. Runs of uniform doubles are taken in one ``random(n)`` call each (the same stream as one
+    call per draw, ~15 us less per reset): all 12-14 draws at once in the drop and throw modes; around
+    ``throw_x``'s integer draw (its direction) in three runs. The 3-vectors are worked out as Python floats
+    (the same float operations as numpy's, fewer calls)."""
     px, py, pz = np.asarray(palm_pos, dtype=float).tolist()
-    u = rng.random(14 if cfg.mode == "throw" else 12).tolist()
+    if cfg.mode == "throw_x":  # radius, angle, height | direction (an integer draw) | speed, then the rest
+        u = rng.random(3).tolist()
+        sign = rng.choice([-1.0, 1.0])
+        u += rng.random(10).tolist()
+    else:
+        u = rng.random(14 if cfg.mode == "throw" else 12).tolist()
     radius = _uniform(u[0], *cfg.landing_radius)
     angle = _uniform(u[1], 0, 2 * np.pi)
     landing = [px + radius * np.cos(angle), py + radius * np.sin(angle), pz + LANDING_CLEARANCE]
@@ -61,6 +65,9 @@ def sample_launch(rng: np.random.Generator, palm_pos: np.ndarray, cfg: LaunchCon
     fall_time = math.sqrt(2 * max(height - LANDING_CLEARANCE, 1e-3) / GRAVITY)
     if cfg.mode == "drop":
         vx = vy = 0.0
+    elif cfg.mode == "throw_x":
+        speed = _uniform(u.pop(3), *cfg.speed)
+        vx, vy = speed * sign, speed * 0.0
     else:
         theta = _uniform(u.pop(3), 0, 2 * np.pi)
         speed = _uniform(u.pop(3), *cfg.speed)
@@ -70,32 +77,6 @@ def sample_launch(rng: np.random.Generator, palm_pos: np.ndarray, cfg: LaunchCon
     ang_vel = np.array([_uniform(x, -cfg.spin, cfg.spin) for x in u[6:9]])
     return Launch(pos=np.array(start, dtype=float), quat=_quat_from_uniforms(*u[9:12]),
                   lin_vel=np.array([vx, vy, 0.0], dtype=float), ang_vel=ang_vel, landing=np.array(landing, dtype=float))
-
-
-def _sample_launch_per_call(rng: np.random.Generator, palm_pos: np.ndarray, cfg: LaunchConfig) -> Launch:
-    """``sample_launch`` with one numpy call per draw (any mode)."""
-    px, py, pz = np.asarray(palm_pos, dtype=float).tolist()
-    radius = rng.uniform(*cfg.landing_radius)
-    angle = rng.uniform(0, 2 * np.pi)
-    landing = [px + radius * np.cos(angle), py + radius * np.sin(angle), pz + LANDING_CLEARANCE]
-    height = rng.uniform(*cfg.height)
-    fall_time = math.sqrt(2 * max(height - LANDING_CLEARANCE, 1e-3) / GRAVITY)
-    if cfg.mode == "drop":
-        direction = (0.0, 0.0)
-        speed = 0.0
-    elif cfg.mode == "throw_x":
-        direction = (rng.choice([-1.0, 1.0]), 0.0)
-        speed = rng.uniform(*cfg.speed)
-    else:
-        theta = rng.uniform(0, 2 * np.pi)
-        direction = (np.cos(theta), np.sin(theta))
-        speed = rng.uniform(*cfg.speed)
-    vx, vy = speed * direction[0], speed * direction[1]  # horizontal launch velocity
-    noise = rng.uniform(-cfg.position_noise, cfg.position_noise, size=3).tolist()
-    start = [landing[0] - vx * fall_time + noise[0], landing[1] - vy * fall_time + noise[1], pz + height + noise[2]]
-    ang_vel = rng.uniform(-cfg.spin, cfg.spin, size=3)
-    return Launch(pos=np.array(start, dtype=float), quat=random_quat(rng), lin_vel=np.array([vx, vy, 0.0], dtype=float),
-                  ang_vel=ang_vel, landing=np.array(landing, dtype=float))
 
 
 @dataclass

@@ -137,12 +137,6 @@ def plan_ahead(lp: LoadedPolicy, obs: dict, n: int) -> np.ndarray:
     return np.asarray(actions.detach().cpu().numpy(), dtype=np.float64)
 
 
-def plan_now_and_next(lp: LoadedPolicy, obs: dict) -> tuple[np.ndarray, np.ndarray]:
-    """``plan_ahead`` for this tick and the next."""
-    now, upcoming = plan_ahead(lp, obs, 2)
-    return now, upcoming
-
-
 class LookaheadPlan:
     """The action schedule of a controller whose inference runs one tick behind the simulation.
 
@@ -242,7 +236,7 @@ def run_episode(env, seed: int, lp: LoadedPolicy | None, baseline=None, record: 
     frames = [env.render()] if record else []
     while not done:
         if lp is not None and lookahead is not None:
-            action = lookahead.action(*plan_now_and_next(lp, obs))
+            action = lookahead.action(*plan_ahead(lp, obs, 2))  # (this tick's, the next's)
         elif lp is not None:
             action = policy_step(lp, obs)
         elif baseline is not None:

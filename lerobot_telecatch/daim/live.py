@@ -164,6 +164,8 @@ class _InProcessController:
     def end_episode(self) -> None:
         pass
 
+    late_plan_ticks = 0  # plans are never late in one process
+
     def plan_counts(self) -> dict:
         return {}
 
@@ -220,10 +222,15 @@ class _PipelinedController:
     def end_episode(self) -> None:
         self.worker.drain()
 
+    @property
+    def late_plan_ticks(self) -> int:
+        """Ticks so far that ran a late plan's action (its index >= 2)."""
+        return self.schedule.late_ticks
+
     def plan_counts(self) -> dict:
-        """Ticks that ran a late plan's action (index >= 2) and ticks that had to wait for a plan."""
+        """For the summary: late-plan ticks, ticks that had to wait for a plan, the worker's time per plan."""
         plan_ms = np.asarray(self.worker.plan_s) * 1e3
-        return {"late_plan_ticks": self.schedule.late_ticks, "plan_waits": self.plan_waits,
+        return {"late_plan_ticks": self.late_plan_ticks, "plan_waits": self.plan_waits,
                 "plan_ms": {f"p{q}": round(float(np.percentile(plan_ms, q)), 2) for q in (50, 90, 99)}
                 if len(plan_ms) else {}}
 
@@ -248,6 +255,10 @@ def split_cores() -> tuple[set[int] | None, set[int] | None]:
 
 def _counts(controller) -> dict:
     return controller.plan_counts() if controller is not None else {}
+
+
+def _late_plan_ticks(controller) -> int:
+    return controller.late_plan_ticks if controller is not None else 0
 
 
 def _daim_config(cfg: TeleopConfig) -> DAIMConfig:
@@ -292,7 +303,7 @@ def run(cfg: TeleopConfig) -> int:
                     controller.start_episode(seed, obs)
                 clock.restart()
                 missed_before = clock.missed
-                late_before = _counts(controller).get("late_plan_ticks", 0)
+                late_before = _late_plan_ticks(controller)
                 done, t, info = False, 0, {}
                 while not done:
                     clock.wait()
@@ -322,8 +333,7 @@ def run(cfg: TeleopConfig) -> int:
                     controller.end_episode()
                 summary["episodes"].append({"seed": seed, "success": bool(info.get("is_success")), "steps": t,
                                             "missed_deadlines": clock.missed - missed_before,
-                                            "late_plan_ticks": _counts(controller).get("late_plan_ticks", 0)
-                                            - late_before})
+                                            "late_plan_ticks": _late_plan_ticks(controller) - late_before})
                 if dataset is not None:
                     dataset.save_episode()
     finally:

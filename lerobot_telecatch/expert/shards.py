@@ -217,6 +217,16 @@ def dictionary_columns(schema) -> list[str]:
     return [f.name for f in schema if not _is_nested(f.type)]
 
 
+class _ModuleWith:
+    """A module as a LeRobot module sees it through its import name, with some attributes replaced."""
+
+    def __init__(self, module, **replaced):
+        self._module, self._replaced = module, replaced
+
+    def __getattr__(self, name):
+        return self._replaced[name] if name in self._replaced else getattr(self._module, name)
+
+
 @contextlib.contextmanager
 def _plain_encoded_nested_columns():
     """LeRobot 0.6.1's episode writer opens its ``pq.ParquetWriter`` with ``use_dictionary=True`` for all
@@ -224,18 +234,13 @@ def _plain_encoded_nested_columns():
     import pyarrow.parquet as pq
     from lerobot.datasets import dataset_writer
 
-    class _Parquet:
-        def __getattr__(self, name):
-            return getattr(pq, name)
-
-        @staticmethod
-        def ParquetWriter(where, schema, *args, use_dictionary=True, **kwargs):  # noqa: N802  (pyarrow's name)
-            if use_dictionary is True:
-                use_dictionary = dictionary_columns(schema)
-            return pq.ParquetWriter(where, schema, *args, use_dictionary=use_dictionary, **kwargs)
+    def parquet_writer(where, schema, *args, use_dictionary=True, **kwargs):
+        if use_dictionary is True:
+            use_dictionary = dictionary_columns(schema)
+        return pq.ParquetWriter(where, schema, *args, use_dictionary=use_dictionary, **kwargs)
 
     original = dataset_writer.pq
-    dataset_writer.pq = _Parquet()
+    dataset_writer.pq = _ModuleWith(pq, ParquetWriter=parquet_writer)
     try:
         yield
     finally:
@@ -406,15 +411,10 @@ def _arrow_native_data_files():
 
     tables: dict = {}  # token -> the arrow table of a data file read, until it is written
 
-    class _Pandas:  # ``aggregate``'s view of pandas: data files read as above, the rest unchanged
-        def __getattr__(self, name):
-            return getattr(pandas, name)
-
-        @staticmethod
-        def read_parquet(path, *args, **kwargs):
-            if args or kwargs or Path(path).parent.parent.name != "data":
-                return pandas.read_parquet(path, *args, **kwargs)
-            return _read_data_file(path, tables)
+    def read_parquet(path, *args, **kwargs):  # ``aggregate``'s view of pandas: data files read as above
+        if args or kwargs or Path(path).parent.parent.name != "data":
+            return pandas.read_parquet(path, *args, **kwargs)
+        return _read_data_file(path, tables)
 
     original_writer, original_pd = aggregate.to_parquet_one_row_group_per_episode, aggregate.pd
 
@@ -424,7 +424,7 @@ def _arrow_native_data_files():
         table = _table_from_source(df, tables.pop(df.attrs[_ARROW_SOURCE]))
         write_one_row_group_per_episode(table, Path(path))
 
-    aggregate.to_parquet_one_row_group_per_episode, aggregate.pd = writer, _Pandas()
+    aggregate.to_parquet_one_row_group_per_episode, aggregate.pd = writer, _ModuleWith(pandas, read_parquet=read_parquet)
     try:
         yield
     finally:

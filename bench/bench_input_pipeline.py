@@ -25,7 +25,7 @@ from lerobot.configs import PreTrainedConfig
 from lerobot.datasets.factory import resolve_delta_timestamps
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.policies.factory import make_policy, make_pre_post_processors
-from lerobot_telecatch.expert.dataset_schema import ENV_STATE_NAMES, FPS, dataset_features
+from lerobot_telecatch.core.dataset_schema import ENV_STATE_NAMES, FPS, dataset_features
 from lerobot_telecatch.policies import fast_dataset
 
 from _common import BenchRun, Figure, add_json_option

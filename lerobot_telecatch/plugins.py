@@ -12,6 +12,7 @@ PLUGIN_MODULES = (
     "lerobot_telecatch.policies.dp_u3r.configuration_dp_u3r",
     "lerobot_telecatch.policies.dp3.configuration_dp3",
     "lerobot_telecatch.daim.teleoperators",
+    "lerobot_telecatch.daim.denoise_hook",  # registers the DAIM denoising hook the policies attach
 )
 
 

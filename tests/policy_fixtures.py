@@ -1,5 +1,5 @@
 """Small real datasets for the policy tests: roll the REAL catching env with a scripted hand and write
-a LeRobotDataset v3 with the project's schema (``lerobot_telecatch.expert.dataset_schema``).
+a LeRobotDataset v3 with the project's schema (``lerobot_telecatch.core.dataset_schema``).
 
 Until the PPO collector exists this stands in for ``telecatch collect``: the frames are real env
 observations (state, environment state, 1300 x 3 point cloud), the actions a simple open-then-close
@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_telecatch.expert.dataset_schema import FPS, dataset_features, make_frame
+from lerobot_telecatch.core.dataset_schema import FPS, dataset_features, make_frame
 
 N_BASE = 6  # base joints (x, y, z, roll, pitch, yaw) come first in the action vector
 

@@ -208,7 +208,7 @@ def test_lean_writer_settings_write_what_lerobots_writer_writes(tmp_path):
     from lerobot.datasets import dataset_writer
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    from lerobot_telecatch.expert.dataset_schema import dataset_features, make_frame
+    from lerobot_telecatch.core.dataset_schema import dataset_features, make_frame
     from lerobot_telecatch.expert.shards import lean_lerobot_writer
 
     features = dataset_features([f"q{i}" for i in range(5)], [f"a{i}" for i in range(4)], n_points=40)

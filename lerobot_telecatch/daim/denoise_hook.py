@@ -33,14 +33,12 @@ from typing import Callable
 import torch
 from torch import Tensor
 
+from ..core.daim_config import register_denoise_hook
+from ..core.keys import ACTION as ACTION_KEY
+from ..core.keys import OBJECT_DYNAMICS_KEY, TELEOP_ACTION_KEY, TELEOP_VALID_KEY
 from .schedule import DAIMConfig, alpha_max, cosine_ramp, dynamic_factor  # noqa: F401  (docs/tests)
 
 _log = logging.getLogger(__name__)
-
-TELEOP_ACTION_KEY = "observation.teleop_action"
-TELEOP_VALID_KEY = "observation.teleop_valid"
-OBJECT_DYNAMICS_KEY = "observation.object_dynamics"
-ACTION_KEY = "action"
 
 
 @dataclass
@@ -389,3 +387,6 @@ def expected_final_alpha(lin_speed: float, ang_speed: float, cfg: DAIMConfig) ->
     if cfg.mixer == "switch":
         return float(dynamic_factor(lin_speed, ang_speed, cfg) < cfg.switch_u)
     return float(alpha_max(lin_speed, ang_speed, cfg)) * (1.0 - math.cos(math.pi / 2.0))
+
+
+register_denoise_hook("daim", attach_daim)

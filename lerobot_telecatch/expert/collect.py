@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from .checkpoint import ExpertMeta, shipped_expert_dir
-from .dataset_schema import FPS, SPLITS, dataset_features
+from ..core.dataset_schema import FPS, SPLITS, dataset_features
 from .journal import FRAME_KEYS, atomic_write_json, write_record
 from .quality import DEFAULT_DELTA, quality_from_env_states
 from .shards import Unit, WorkDir, build_shard, episode_seed, merge_shards, n_val_episodes, plan_units

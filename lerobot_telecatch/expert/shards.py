@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .dataset_schema import FPS, SPLITS, make_frame
+from ..core.dataset_schema import FPS, SPLITS, make_frame
 from .journal import atomic_write_json, is_readable, read_record, remove_temporaries
 
 UNIT_META = "telecatch_unit.json"

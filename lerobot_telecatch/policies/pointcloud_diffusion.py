@@ -42,12 +42,11 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from lerobot.utils.import_utils import require_package
 
-from ..daim.schedule import DAIMConfig
+from ..core.daim_config import DAIMConfig, attach_denoise_hook
+from ..core.keys import OBS_POINT_CLOUD
 from .fast_unet import fast_conditional_sample
 from .param_watch import ParameterWatch
 from .pointcloud_encoder import EncoderOutput, gather_points, reconstruction_loss
-
-OBS_POINT_CLOUD = "observation.point_cloud"
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -362,10 +361,8 @@ class PointCloudDiffusionPolicy(DiffusionPolicy):
         if policy.config.daim.mixer != "none":
             from lerobot.policies.factory import make_pre_post_processors
 
-            from ..daim.denoise_hook import attach_daim
-
             pre, _ = make_pre_post_processors(policy.config, pretrained_path=str(pretrained_name_or_path))
-            attach_daim(policy, policy.config.daim, preprocessor=pre)
+            attach_denoise_hook(policy, policy.config.daim, preprocessor=pre)
         return policy
 
     def reset(self):

@@ -12,12 +12,10 @@ import numpy as np
 
 from lerobot_env_telecatch.catch_env import ENV_STATE_NAMES
 
+from .keys import ACTION, AGENT_POS, ENV_STATE, OBS_ENV_STATE, OBS_POINT_CLOUD, OBS_STATE, POINT_CLOUD
+
 FPS = 60
 SPLITS = ("train", "val")
-OBS_STATE = "observation.state"
-OBS_ENV_STATE = "observation.environment_state"
-OBS_POINT_CLOUD = "observation.point_cloud"
-ACTION = "action"
 
 
 def dataset_features(state_names: list[str], action_names: list[str], n_points: int = 1300) -> dict:
@@ -38,9 +36,9 @@ def make_frame(obs: dict, action: np.ndarray, reward: float, success: bool, done
                task: str) -> dict:
     """One ``add_frame`` dict from an env observation and the action taken in it."""
     return {
-        OBS_STATE: np.asarray(obs["agent_pos"], dtype=np.float32),
-        OBS_ENV_STATE: np.asarray(obs["environment_state"], dtype=np.float32),
-        OBS_POINT_CLOUD: np.asarray(obs["point_cloud"], dtype=np.float32),
+        OBS_STATE: np.asarray(obs[AGENT_POS], dtype=np.float32),
+        OBS_ENV_STATE: np.asarray(obs[ENV_STATE], dtype=np.float32),
+        OBS_POINT_CLOUD: np.asarray(obs[POINT_CLOUD], dtype=np.float32),
         ACTION: np.asarray(action, dtype=np.float32),
         "next.reward": np.array([reward], dtype=np.float32),
         "next.success": np.array([success], dtype=bool),

@@ -1,0 +1,66 @@
+"""``DAIMConfig``: the shared-autonomy knobs a policy config carries (``--policy.daim.mixer=daim``), and the
+registry through which stage 4 (``lerobot_telecatch.daim``) attaches its mixer to a stage-3 policy.
+
+The policies (stage 3) hold a ``DAIMConfig`` and call ``attach_denoise_hook`` when its mixer is not
+``none``; ``lerobot_telecatch.daim.denoise_hook`` registers the implementation when it is imported (LeRobot's
+plugin discovery imports it through ``lerobot_telecatch.plugins``). So stage 3 never imports stage 4.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+MIXERS = ("none", "teleop", "daim", "switch", "forward_diffuse")
+
+
+@dataclass
+class DAIMConfig:
+    """Every knob of the shared-autonomy mixer. Defaults: the paper's DAIM hyper-parameters.
+
+    mixer: which integration runs inside the denoising loop (one flag for the baselines):
+      ``none`` policy only; ``teleop`` the reference only (alpha = 1 at every step);
+      ``daim`` Eqs. 11-14; ``switch`` a DexterityGen-style hard threshold (alpha jumps 0 -> 1 once the
+      object is slow, u < ``switch_u``, and the step fraction k/K exceeds ``switch_step_fraction``);
+      ``forward_diffuse`` Yoneda et al. 2023: diffuse the reference forward to ``forward_ratio`` of
+      the noise schedule, then let the policy denoise it (no blending afterwards).
+    """
+
+    mixer: str = "daim"
+    beta_v: float = 10.0     # weight of the translational term (Eq. 14)
+    beta_w: float = 0.1      # weight of the rotational term (Eq. 14)
+    u0: float = 1.0          # adjustment coefficient (Eq. 13)
+    v0: float = 1.0          # linear-speed normaliser, m/s (Eq. 14)
+    w0: float = 10.0         # angular-speed normaliser, rad/s (Eq. 14)
+    switch_u: float = 1.0            # switch: teleop takes over when u < switch_u (DAIM's alpha_max = 0.5 point)
+    switch_step_fraction: float = 0.5  # switch: ... at steps with k / K > this fraction
+    forward_ratio: float = 0.45      # forward_diffuse: fraction of the training noise schedule
+
+    def __post_init__(self) -> None:
+        if self.mixer not in MIXERS:
+            raise ValueError(f"mixer={self.mixer!r}; expected one of {MIXERS}")
+        for name in ("v0", "w0"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name}={getattr(self, name)} must be > 0 (a normalisation constant)")
+        if not 0.0 < self.forward_ratio <= 1.0:
+            raise ValueError(f"forward_ratio={self.forward_ratio}; expected a fraction in (0, 1]")
+        if not 0.0 <= self.switch_step_fraction <= 1.0:
+            raise ValueError(f"switch_step_fraction={self.switch_step_fraction}; expected a fraction in [0, 1]")
+
+
+# ---- the hook registry (filled by stage 4) -------------------------------------------------------------
+_ATTACHERS: dict[str, Callable] = {}
+
+
+def register_denoise_hook(name: str, attach: Callable) -> None:
+    """Register ``attach(policy, cfg: DAIMConfig, preprocessor=...)``, the function that puts a mixer
+    inside a policy's denoising loop (``lerobot_telecatch.daim.denoise_hook`` registers ``"daim"``)."""
+    _ATTACHERS[name] = attach
+
+
+def attach_denoise_hook(policy, cfg: DAIMConfig, preprocessor=None, hook: str = "daim"):
+    """Attach the registered denoising hook ``hook`` to ``policy`` with ``cfg``; a clear error if stage 4
+    is not imported (``import lerobot_telecatch.plugins`` imports every stage)."""
+    if hook not in _ATTACHERS:
+        raise RuntimeError(f"no denoising hook {hook!r} is registered (known: {sorted(_ATTACHERS)}): import "
+                           "lerobot_telecatch.plugins (or lerobot_telecatch.daim.denoise_hook) first")
+    return _ATTACHERS[hook](policy, cfg, preprocessor=preprocessor)

@@ -10,6 +10,9 @@ export MUJOCO_GL ?= egl
 $(STAMP): pyproject.toml env_plugin/pyproject.toml
 	@test -x $(PY) || $$(scripts/find-python312) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
+	@# a stale *.egg-info left in the tree by a non-editable build would shadow the installed metadata
+	@# (entry points) for any Python started here
+	rm -rf lerobot_telecatch.egg-info env_plugin/lerobot_env_telecatch.egg-info
 	$(PY) -m pip install -q -e ./env_plugin -e ".[test]"
 	@touch $@
 
@@ -41,4 +44,5 @@ bench: install
 	$(PY) bench/run_all.py $(BENCH_ARGS)
 
 clean:
-	rm -rf outputs .pytest_cache
+	rm -rf outputs .pytest_cache build dist env_plugin/build env_plugin/dist \
+		lerobot_telecatch.egg-info env_plugin/lerobot_env_telecatch.egg-info

@@ -10,16 +10,20 @@ import argparse
 import copy
 import json
 import statistics
+import sys
 import time
 
 import torch
 
+from lerobot_telecatch.core.keys import OBS_ENV_STATE, OBS_STATE
 from lerobot_telecatch.daim.denoise_hook import (OBJECT_DYNAMICS_KEY, TELEOP_ACTION_KEY, TELEOP_VALID_KEY,
                                                  action_normalizer_from_stats, attach_daim)
 from lerobot_telecatch.daim.schedule import DAIMConfig
-from lerobot_telecatch.daim.testing import tiny_diffusion_policy
 
 from _common import REPO, BenchRun, Figure, add_json_option
+
+sys.path.insert(0, str(REPO / "tests"))  # the tests' tiny random-weight policy: tests/tiny_policy.py
+from tiny_policy import tiny_diffusion_policy  # noqa: E402
 
 SIZES = {"tiny": (32, 64), "small": (128, 256, 512), "default": (512, 1024, 2048)}  # LeRobot's default UNet
 
@@ -59,8 +63,8 @@ def bench(size: str, reps: int, mixer: str) -> dict:
     policy = tiny_diffusion_policy(seed=0, down_dims=SIZES[size], horizon=16, n_action_steps=8,
                                    num_inference_steps=10)
     g = torch.Generator().manual_seed(0)
-    batch = _teleop_keys({"observation.state": torch.randn(1, 2, 30, generator=g),
-                          "observation.environment_state": torch.randn(1, 2, 31, generator=g)}, g)
+    batch = _teleop_keys({OBS_STATE: torch.randn(1, 2, 30, generator=g),
+                          OBS_ENV_STATE: torch.randn(1, 2, 31, generator=g)}, g)
     return {"size": size, "down_dims": SIZES[size], **interleaved(policy, [batch], reps, mixer)}
 
 

@@ -26,6 +26,7 @@ from lerobot.datasets.factory import resolve_delta_timestamps
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.policies.factory import make_policy, make_pre_post_processors
 from lerobot_telecatch.core.dataset_schema import ENV_STATE_NAMES, FPS, dataset_features
+from lerobot_telecatch.core.keys import ACTION, OBS_ENV_STATE, OBS_POINT_CLOUD, OBS_STATE
 from lerobot_telecatch.policies import fast_dataset
 
 from _common import BenchRun, Figure, add_json_option
@@ -40,10 +41,10 @@ def write_dataset(root: Path, n_episodes: int, n_frames: int, seed: int = 0) -> 
     for ep in range(n_episodes):
         for t in range(n_frames):
             ds.add_frame({
-                "observation.state": rng.standard_normal(30).astype(np.float32),
-                "observation.environment_state": rng.standard_normal(len(ENV_STATE_NAMES)).astype(np.float32),
-                "observation.point_cloud": (rng.random((1300, 3)) * 0.5).astype(np.float32),
-                "action": rng.uniform(-1, 1, 26).astype(np.float32),
+                OBS_STATE: rng.standard_normal(30).astype(np.float32),
+                OBS_ENV_STATE: rng.standard_normal(len(ENV_STATE_NAMES)).astype(np.float32),
+                OBS_POINT_CLOUD: (rng.random((1300, 3)) * 0.5).astype(np.float32),
+                ACTION: rng.uniform(-1, 1, 26).astype(np.float32),
                 "next.reward": np.array([0.0], np.float32), "next.success": np.array([False]),
                 "next.done": np.array([t == n_frames - 1]), "episode_split": np.array([int(ep % 6 == 5)]),
                 "task": "catch the falling ball" if ep % 2 else "catch the falling teapot"})

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import torch
 
+from lerobot_telecatch.core.keys import ACTION, ACTION_IS_PAD
 from lerobot_telecatch.policies.latency import (
     distinct_inputs,
     interleaved_latency,
@@ -37,6 +38,7 @@ from lerobot_telecatch.policies.latency import (
 )
 
 from _common import BenchRun, Figure, add_json_option
+from unfold_gemm_unet import CachedConditioningUnet, make_unfold_gemm_unet
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -47,8 +49,8 @@ def training_samples_per_s(policy, batch_size: int, steps: int) -> float:
     g = torch.Generator().manual_seed(0)
     batch = {k: torch.rand((batch_size, cfg.n_obs_steps, *ft.shape), generator=g) * 2 - 1
              for k, ft in cfg.input_features.items()}
-    batch["action"] = torch.rand((batch_size, cfg.horizon, cfg.action_feature.shape[0]), generator=g) * 2 - 1
-    batch["action_is_pad"] = torch.zeros((batch_size, cfg.horizon), dtype=torch.bool)
+    batch[ACTION] = torch.rand((batch_size, cfg.horizon, cfg.action_feature.shape[0]), generator=g) * 2 - 1
+    batch[ACTION_IS_PAD] = torch.zeros((batch_size, cfg.horizon), dtype=torch.bool)
     opt = torch.optim.Adam(policy.parameters(), lr=1e-4)
     policy.train()
     times = []
@@ -67,13 +69,14 @@ def training_samples_per_s(policy, batch_size: int, steps: int) -> float:
 def components(policies: dict, n_iter: int) -> dict[str, dict[str, float]]:
     """CPU / wall ms of one UNet call (LeRobot's module, the earlier unfold-GEMM path, the packed path) and
     of the point encoder alone on 2 x 1300 points (module path + max-pool, inference path), interleaved."""
-    from lerobot_telecatch.policies.fast_unet import CachedConditioningUnet, PackedUnet1d, make_fast_unet
+    from lerobot_telecatch.policies.fast_unet import PackedUnet1d
     from lerobot_telecatch.policies.pointcloud_encoder import max_pool_points
 
     model = policies["DP-U3R"].diffusion
     g_dim = model.unet.down_modules[0][0].cond_encoder[-1].in_features - model.config.diffusion_step_embed_dim
-    g, x, t = torch.randn(1, g_dim), torch.randn(1, model.config.horizon, 26), torch.tensor([50])
-    gemm = CachedConditioningUnet(make_fast_unet(model.unet))
+    x = torch.randn(1, model.config.horizon, model.config.action_feature.shape[0])   # (1, T, A)
+    g, t = torch.randn(1, g_dim), torch.tensor([50])
+    gemm = CachedConditioningUnet(make_unfold_gemm_unet(model.unet))
     packed = PackedUnet1d(model.unet)
     pts = torch.rand(2, model.config.num_points, 3) * 2 - 1
     fns = {"unet_call/lerobot": lambda: model.unet(x, t, global_cond=g),
@@ -87,7 +90,9 @@ def components(policies: dict, n_iter: int) -> dict[str, dict[str, float]]:
         gemm.set_global_cond(g)
         packed.refresh()
         film = packed.film(g, t)[0]
-        for f in fns.values():
+        for name, f in fns.items():  # every UNet path computes LeRobot's output
+            if name.startswith("unet_call/"):
+                torch.testing.assert_close(f(), fns["unet_call/lerobot"](), rtol=1e-4, atol=1e-5, msg=name)
             f()
         wall = {k: [] for k in fns}
         cpu = {k: [] for k in fns}

@@ -14,6 +14,7 @@ from lerobot_env_telecatch.actions import from_ctrl
 from lerobot_env_telecatch.catch_env import TelecatchEnv
 from lerobot_env_telecatch.scene import N_BASE
 
+from .core import episode
 from .stats import Rate
 
 Policy = Callable[[TelecatchEnv, dict, int], np.ndarray]
@@ -51,14 +52,14 @@ def fixed_time_grasp(close_step: int) -> Policy:
     return policy
 
 
+def as_action_source(env: TelecatchEnv, policy: Policy):
+    """A ``policy(env, obs, step)`` as the episode loop's ``act(obs, step)`` for ``env``."""
+    return lambda obs, step: policy(env, obs, step)
+
+
 def run_episode(env: TelecatchEnv, policy: Policy, seed: int) -> dict:
-    obs, info = env.reset(seed=seed)
-    step, done = 0, False
-    while not done:
-        obs, _, terminated, truncated, info = env.step(policy(env, obs, step))
-        step += 1
-        done = terminated or truncated
-    return info
+    """One seeded episode; the last step's info."""
+    return episode.run_episode(env, seed, as_action_source(env, policy)).info
 
 
 def success_rate(env: TelecatchEnv, policy: Policy, seeds) -> Rate:

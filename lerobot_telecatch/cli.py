@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 import draccus
 
+from .core.video_backend import quiet_torchcodec_fallback
+
 
 @dataclass(frozen=True)
 class Command:
@@ -44,28 +46,43 @@ COMMANDS = {c.name: c for c in [
     Command("pipeline", "lerobot_telecatch.pipeline.run:run", "lerobot_telecatch.pipeline.config:PipelineConfig",
             "the whole pipeline (collect, train, evaluate, report); --preset=demo | paper"),
 ]}
-PRESET_DIRS = {"pipeline": "configs/pipeline"}
+PRESET_KINDS = {"pipeline": "pipeline"}   # command -> the shipped config kind its --preset names
 
 
 def expand_preset(name: str, args: list[str]) -> list[str]:
-    """``--preset=<p>`` -> ``--config_path=configs/<...>/<p>.json`` for commands with presets (the
-    working directory's copy if there is one, else the project's); the preset name is kept in the
-    config's ``preset`` field. Without ``--preset`` or ``--config_path`` the dataclass defaults apply."""
-    if name not in PRESET_DIRS:
+    """``--preset=<p>`` -> ``--config_path=<configs/<kind>/<p>.json>`` for commands with presets (a
+    working-directory ``configs/<kind>/<p>.json`` if there is one, else the shipped one; see
+    ``core.resources``); the preset name is kept in the config's ``preset`` field. Without ``--preset``
+    or ``--config_path`` the dataclass defaults apply."""
+    if name not in PRESET_KINDS:
         return args
-    from .pipeline.stages import resolve_path
+    from .core.resources import config_names, config_path
 
-    out = []
+    kind, out = PRESET_KINDS[name], []
     for arg in args:
         if arg.startswith("--preset="):
             preset = arg.split("=", 1)[1]
-            path = resolve_path(f"{PRESET_DIRS[name]}/{preset}.json")
-            if not path.exists():
-                known = sorted(p.stem for p in path.parent.glob("*.json"))
-                raise SystemExit(f"telecatch {name}: unknown --preset={preset!r}; expected one of {known}")
+            path = config_path(f"configs/{kind}/{preset}.json")
+            if not path.is_file():
+                raise SystemExit(f"telecatch {name}: unknown --preset={preset!r}; "
+                                 f"expected one of {config_names(kind)}")
             out += [f"--config_path={path}", f"--preset={preset}"]
         else:
             out.append(arg)
+    return out
+
+
+def resolve_config_path(args: list[str]) -> list[str]:
+    """``--config_path=configs/<kind>/<name>.json`` names the shipped config when no such file exists
+    from the working directory (``telecatch train-rl --config_path=configs/expert/shadow.json`` works
+    outside a checkout); any other path is passed on as given."""
+    from .core.resources import config_path
+
+    out = []
+    for arg in args:
+        if arg.startswith("--config_path=configs/"):
+            arg = f"--config_path={config_path(arg.split('=', 1)[1])}"
+        out.append(arg)
     return out
 
 
@@ -107,13 +124,18 @@ def main(argv: list[str] | None = None) -> int:
         print(f"telecatch: unknown command {name!r}\n\n{_usage()}", file=sys.stderr)
         return 2
     command = COMMANDS[name]
+    args = expand_preset(name, resolve_config_path(rest))  # before the heavy imports: a bad preset fails fast
+    quiet_torchcodec_fallback()  # LeRobot's torchcodec probe: one INFO line, not a traceback (core/video_backend)
     try:
+        # our LeRobot types (policies, teleoperators, operator env), registered before any command module
+        # imports the env (which would otherwise load them from the middle of that module's import)
+        importlib.import_module("lerobot_telecatch.plugins")
         config_cls = _load(command.config)
         target = _load(command.target)
     except (ImportError, AttributeError) as err:
         print(f"telecatch {name}: not available in this install ({err})", file=sys.stderr)
         return 2
-    args = expand_bool_flags(config_cls, expand_preset(name, rest))
+    args = expand_bool_flags(config_cls, args)
     cfg = draccus.parse(config_class=config_cls, args=args, prog=f"telecatch {name}")
     result = target(cfg)
     return int(result) if isinstance(result, int) else 0

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from test_collect_support import EPISODE_STEPS, TEST_OBJECTS, make_tiny_expert
 
@@ -78,6 +79,7 @@ def _resimulate(expert_dir: Path, meta: dict) -> dict:
 def test_reads_back_frame_by_frame_with_delta_timestamps(collected, expert_dir):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+    from lerobot_telecatch.core.dataset_schema import store_cloud
     from lerobot_telecatch.expert.quality import quality_from_env_states
 
     episodes = _episodes(collected)
@@ -89,6 +91,7 @@ def test_reads_back_frame_by_frame_with_delta_timestamps(collected, expert_dir):
     ds = LeRobotDataset(REPO, root=collected, delta_timestamps=delta)
     assert ds.meta.total_episodes == 6 and ds.fps == 60 and ds.meta.robot_type == "shadow"
     assert ds.meta.features["observation.point_cloud"]["shape"] == (1300, 3)
+    assert ds.meta.features["observation.point_cloud"]["dtype"] == "float32"
     assert "object_lin_vel_z" in ds.meta.features["observation.environment_state"]["names"]
     by_episode = defaultdict(dict)
     for i in range(len(ds)):
@@ -104,10 +107,14 @@ def test_reads_back_frame_by_frame_with_delta_timestamps(collected, expert_dir):
         assert sorted(frames) == list(range(T)) and T == meta["n_frames"]
         for t in range(T):
             item = frames[t]
-            for key in ("observation.environment_state", "observation.point_cloud", "next.reward", "next.success",
-                        "next.done"):
+            for key in ("observation.environment_state", "next.reward", "next.success", "next.done"):
                 np.testing.assert_array_equal(item[key].numpy(), sim[key][t].astype(item[key].numpy().dtype),
                                               err_msg=f"{key} ep {meta['episode_index']} t {t}")
+            # the cloud: the env's on the storage grid (core.dataset_schema), within 0.49 mm of it
+            cloud = item["observation.point_cloud"].numpy()
+            assert cloud.dtype == np.float32
+            np.testing.assert_array_equal(cloud, store_cloud(sim["observation.point_cloud"][t]))
+            assert np.abs(cloud - sim["observation.point_cloud"][t]).max() <= 0.5e-3
             # delta_timestamps: state at t-1 and t, actions t, t+1, t+2 (padded past the episode's ends)
             for k, dt in enumerate((-1, 0)):
                 pad = bool(item["observation.state_is_pad"][k])
@@ -196,6 +203,75 @@ def test_filter_keeps_only_passing_trajectories_and_counts_discards(tmp_path, ex
     assert col["quality"] == {**col["quality"], "delta_m": delta, "filter_enabled": True}
 
 
+def _writer_internals() -> tuple:
+    """The LeRobot / datasets attributes the lean writer replaces while it is active."""
+    from datasets import arrow_dataset
+    from lerobot.datasets import dataset_metadata, dataset_writer
+    from lerobot.datasets.compute_stats import RunningQuantileStats
+
+    return (arrow_dataset.generate_fingerprint, dataset_writer.embed_images, dataset_writer.pq,
+            dataset_metadata.write_stats, RunningQuantileStats._compute_quantiles)
+
+
+def test_merged_dataset_is_compact_and_reads_with_pyarrow_pandas_and_datasets(collected):
+    """<= 8 KB per frame; the parquet read by pyarrow, pandas and ``datasets`` directly gives the cloud
+    LeRobot hands out, on the storage grid; the merged stats.json is in metres (checked with numpy)."""
+    import datasets
+    import pandas as pd
+    import pyarrow as pa
+
+    from lerobot_telecatch.core.dataset_schema import CLOUD_GRID_M
+    import pyarrow.parquet as pq
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    files = sorted((collected / "data").rglob("*.parquet"))
+    n_frames = json.loads((collected / "meta" / "info.json").read_text())["total_frames"]
+    assert sum(f.stat().st_size for f in files) / n_frames <= 8000
+    md = pq.ParquetFile(files[0]).metadata
+    leaf = next(md.row_group(0).column(c) for c in range(md.num_columns)
+                if md.row_group(0).column(c).path_in_schema.startswith("observation.point_cloud"))
+    assert "BYTE_STREAM_SPLIT" in leaf.encodings and leaf.compression == "ZSTD"
+    table = pa.concat_tables([pq.read_table(f) for f in files])
+    clouds = np.asarray(table.column("observation.point_cloud").to_pylist(), dtype=np.float64)  # (T, 1300, 3)
+    assert table.schema.field("observation.point_cloud").type.storage_type.value_type.value_type == pa.float32()
+    np.testing.assert_array_equal(clouds / CLOUD_GRID_M, np.round(clouds / CLOUD_GRID_M))  # on the grid
+    frame = pd.read_parquet(files[0])
+    first = np.stack(frame["observation.point_cloud"].iloc[0])
+    assert first.dtype == np.float32 and np.array_equal(first.astype(np.float64), clouds[0])
+    hf = datasets.Dataset.from_parquet([str(f) for f in files])
+    ds = LeRobotDataset(REPO, root=collected)
+    for i in (0, n_frames // 2, n_frames - 1):
+        ours = ds[i]["observation.point_cloud"]
+        assert ours.dtype == torch.float32 and np.array_equal(ours.numpy().astype(np.float64), clouds[i])
+        assert np.array_equal(np.asarray(hf[i]["observation.point_cloud"], dtype=np.float64), clouds[i])
+    stats = json.loads((collected / "meta" / "stats.json").read_text())["observation.point_cloud"]
+    flat = clouds.reshape(-1, 3)
+    np.testing.assert_array_equal(np.asarray(stats["min"]), flat.min(0))
+    np.testing.assert_array_equal(np.asarray(stats["max"]), flat.max(0))
+    np.testing.assert_allclose(stats["mean"], flat.mean(0), atol=1e-5)  # (float32 sums in LeRobot: ~3 um)
+    assert stats["count"] == [n_frames]
+
+
+def test_lean_writer_is_lerobots_plain_writer_on_another_lerobot_version(monkeypatch):
+    import warnings
+
+    from lerobot_telecatch.core import lerobot_version
+    from lerobot_telecatch.core.dataset_schema import dataset_features
+    from lerobot_telecatch.expert.lean_writer import PATCH_NAME, lean_lerobot_writer
+
+    monkeypatch.setattr(lerobot_version, "installed_lerobot_version", lambda: "0.7.0")
+    monkeypatch.setattr(lerobot_version, "_warned", set())
+    originals = _writer_internals()
+    features = dataset_features(["q"], ["a"], n_points=4)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for _ in range(2):
+            with lean_lerobot_writer(features):
+                assert _writer_internals() == originals  # nothing patched
+    relevant = [w for w in caught if PATCH_NAME in str(w.message)]
+    assert len(relevant) == 1 and "0.7.0" in str(relevant[0].message)
+
+
 def test_lean_writer_settings_write_what_lerobots_writer_writes(tmp_path):
     """The collector's shard writer skips no-op costs of LeRobot's ``save_episode`` (image embedding
     without images, content fingerprints, dictionary pages for the cloud, repeated cumsums, a stats.json
@@ -204,24 +280,16 @@ def test_lean_writer_settings_write_what_lerobots_writer_writes(tmp_path):
     import contextlib
 
     import pyarrow.parquet as pq
-    from datasets import arrow_dataset
-    from lerobot.datasets import dataset_writer
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     from lerobot_telecatch.core.dataset_schema import dataset_features, make_frame
-    from lerobot_telecatch.expert.shards import lean_lerobot_writer
+    from lerobot_telecatch.expert.lean_writer import lean_lerobot_writer
 
     features = dataset_features([f"q{i}" for i in range(5)], [f"a{i}" for i in range(4)], n_points=40)
     rng = np.random.default_rng(3)
     episodes = [[(dict(agent_pos=rng.normal(size=5), environment_state=rng.normal(size=31),
                        point_cloud=rng.normal(size=(40, 3))), rng.normal(size=4)) for _ in range(n)] for n in (7, 5)]
-    from lerobot.datasets import dataset_metadata
-    from lerobot.datasets.compute_stats import RunningQuantileStats
-
-    def patched():
-        return (arrow_dataset.generate_fingerprint, dataset_writer.embed_images, dataset_writer.pq,
-                dataset_metadata.write_stats, RunningQuantileStats._compute_quantiles)
-
+    patched = _writer_internals
     originals = patched()
 
     def write(root: Path, lean: bool) -> Path:

@@ -8,7 +8,7 @@ from lerobot_telecatch.daim.denoise_hook import (OBJECT_DYNAMICS_KEY, TELEOP_ACT
                                                  action_normalizer_from_processor, action_normalizer_from_stats,
                                                  attach_daim)
 from lerobot_telecatch.daim.schedule import DAIMConfig, alpha_max
-from lerobot_telecatch.daim.testing import tiny_diffusion_policy
+from tiny_policy import tiny_diffusion_policy
 
 torch.set_num_threads(1)
 A, H, NOBS = 26, 16, 2
@@ -210,3 +210,37 @@ def test_batch_of_one_mixes_like_each_element_of_a_batch(policy, mixer):
         if mixer == "teleop":  # alpha = 1 at every step: exactly the reference
             assert torch.equal(out_one[0], one[TELEOP_ACTION_KEY][0].expand_as(out_one[0]))
     _plain(policy, two)
+
+
+@pytest.mark.parametrize("mixer", ["daim", "switch"])
+def test_estimated_dynamics_keep_the_policy_alone_until_known(policy, mixer):
+    """operator_dynamics="estimate": the wrapper's first observation has no velocity yet (NaN), and the hook
+    then gives the reference weight 0 at every step (a zero velocity would mean "at rest": alpha_max 0.73)."""
+    import numpy as np
+    from lerobot.envs.utils import preprocess_observation
+
+    from lerobot_telecatch.daim.operator_env import make_teleop_env
+
+    env = make_teleop_env(operator="expert", operator_dynamics="estimate", hand="shadow", object="ball",
+                          point_cloud=False, render_mode=None)
+    first, _ = env.reset(seed=3)
+    second, *_ = env.step(np.zeros(A))
+    env.close()
+    assert first["teleop_valid"][0] == 1.0 and np.isnan(first["object_dynamics"]).all()
+    assert np.isfinite(second["object_dynamics"]).all()
+
+    def batch_of(obs):
+        batch = preprocess_observation({k: np.asarray(v)[None] for k, v in obs.items()})
+        for key in ("observation.state", "observation.environment_state"):   # (1, NOBS, D): the policy's queue
+            batch[key] = batch[key][:, None].expand(1, NOBS, -1)
+        return batch
+
+    unknown = batch_of(first)
+    expected = _plain(policy, unknown)
+    handle = attach_daim(policy, DAIMConfig(mixer=mixer))
+    out = policy.predict_action_chunk(unknown, noise=_noise(1))
+    assert handle.last_valid == [True] and handle.last_a_max == [0.0]
+    assert all(a.item() == 0.0 for a in handle.alpha_trace) and torch.equal(out, expected)
+    policy.predict_action_chunk(batch_of(second), noise=_noise(1))
+    assert handle.last_a_max[0] > 0.0 and math.isfinite(handle.last_a_max[0])  # known: Eq. 13 applies again
+    _plain(policy, unknown)

@@ -12,7 +12,7 @@ torch.set_num_threads(1)
 
 @pytest.fixture(scope="module")
 def tiny_checkpoint(tmp_path_factory):
-    from lerobot_telecatch.daim.testing import tiny_diffusion_policy
+    from tiny_policy import tiny_diffusion_policy
 
     path = tmp_path_factory.mktemp("ckpt") / "tiny_diffusion"
     policy = tiny_diffusion_policy(action_dim=26, state_dim=30, env_dim=31, horizon=8, n_action_steps=4,
@@ -24,7 +24,7 @@ def tiny_checkpoint(tmp_path_factory):
 
 
 def test_wrapper_adds_reference_and_drives():
-    from lerobot_env_telecatch.operator_wrapper import episode_seed, make_teleop_env
+    from lerobot_telecatch.daim.operator_env import episode_seed, make_teleop_env
 
     env = make_teleop_env(operator="expert", operator_drives=True, hand="shadow", object="ball",
                           point_cloud=False, render_mode=None)
@@ -34,16 +34,23 @@ def test_wrapper_adds_reference_and_drives():
     ref = obs["teleop_action"].copy()
     _, _, _, _, info = env.step(np.zeros(26))
     assert info["teleop_drove"]
-    assert np.allclose(env.unwrapped.data.ctrl[6:], env.unwrapped.data.ctrl[6:])  # stepped without error
+    # the env executed the reference, not the zero action it was sent: ctrl = low + (ref + 1) / 2 (high - low)
+    idx = env.unwrapped.idx
+    expected_ctrl = idx.ctrl_low + (ref.astype(np.float64) + 1.0) / 2.0 * (idx.ctrl_high - idx.ctrl_low)
+    sent_ctrl = (idx.ctrl_low + idx.ctrl_high) / 2.0
+    assert np.allclose(env.unwrapped.data.ctrl, expected_ctrl, atol=1e-6)
+    assert not np.allclose(env.unwrapped.data.ctrl[6:], sent_ctrl[6:], atol=1e-3)
     assert episode_seed(0, 3) == episode_seed(0, 3) != episode_seed(1, 3)
     env.reset(seed=3)
     assert np.array_equal(env.reset(seed=3)[0]["teleop_action"], ref)   # reproducible per env seed
     est = make_teleop_env(operator="expert", operator_dynamics="estimate", hand="shadow", object="ball",
                           point_cloud=False, render_mode=None)
-    est.reset(seed=3)
+    o, _ = est.reset(seed=3)
+    assert np.isnan(o["object_dynamics"]).all()   # one pose seen: the velocity is not known yet
     for _ in range(4):
         o, *_ = est.step(np.zeros(26))
-    # An exponentially smoothed backward difference lags a free fall by (1/2 + (1 - a) / a) frames of g * dt.
+    # An exponentially smoothed backward difference lags a free fall by (1/2 + (1 - a) / a) frames of g * dt
+    # (less while it starts: the first difference seeds the smoothed value).
     a, dt = 0.5, 1.0 / 60.0
     lag = (0.5 + (1 - a) / a) * 9.81 * dt
     assert np.allclose(o["object_dynamics"][:3], o["environment_state"][7:10], atol=lag + 0.05)
@@ -123,6 +130,24 @@ def test_live_loop_records_shared_autonomy_dataset(tiny_checkpoint, tmp_path):
     ds = LeRobotDataset("local/test_sa", root=tmp_path / "ds")
     assert "teleop.action" in ds.features and not any(k.startswith("observation.teleop") for k in ds.features)
     assert len(ds) == 12
+    # the project's one schema (what `telecatch collect` writes; the cloud only on request) plus the three
+    # shared-autonomy keys
+    lerobot_keys = {"timestamp", "frame_index", "episode_index", "index", "task_index"}
+    schema = {"observation.state", "observation.environment_state", "action", "next.reward", "next.success",
+              "next.done", "episode_split", "teleop.action", "teleop.valid", "daim.alpha"}
+    assert set(ds.features) - lerobot_keys == schema
+    item = ds[5]
+    assert item["episode_split"].item() == 0 and item["observation.state"].shape == (30,)
+    np.testing.assert_allclose(item["action"].numpy(), frames[5]["action"], atol=1e-4)   # the executed action
+    np.testing.assert_allclose(item["teleop.action"].numpy(), frames[5]["x_ref"], atol=1e-4)
+    assert item["daim.alpha"].item() == pytest.approx(frames[5]["alpha"])
+    with_cloud = TeleopConfig(operator="expert", episodes=1, episode_length=12, realtime=False,
+                              record_repo_id="local/test_sa_cloud", record_root=str(tmp_path / "ds_cloud"),
+                              record_point_cloud=True, out=str(tmp_path / "live_cloud"))
+    assert run(with_cloud) == 0
+    ds = LeRobotDataset("local/test_sa_cloud", root=tmp_path / "ds_cloud")
+    assert set(ds.features) - lerobot_keys == schema | {"observation.point_cloud"}
+    assert ds[3]["observation.point_cloud"].shape == (1300, 3) and ds[3]["daim.alpha"].item() == 1.0
     t = [0.0]
     clock = DeadlineClock(60, realtime=True, clock=lambda: t[0], sleep=lambda s: t.__setitem__(0, t[0] + s))
     for work in (0.001, 0.001, 0.05, 0.001):
@@ -157,10 +182,11 @@ def _recorded_actions(env):
 def test_pipelined_live_loop_executes_the_delayed_schedule_of_eval_teleop(tiny_checkpoint, tmp_path):
     """``telecatch teleop`` with the policy in a worker process (async_inference) executes, tick for tick,
     the actions ``eval-teleop --policy_delay_ticks=1`` computes in one process for the same seed."""
+    from lerobot_telecatch.core.daim_config import DAIMConfig
     from lerobot_telecatch.daim.denoise_hook import attach_daim
-    from lerobot_telecatch.daim.eval_teleop import EvalTeleopConfig, load_policy, make_env, run_episode
+    from lerobot_telecatch.daim.eval_teleop import EvalTeleopConfig, make_env, run_episode
     from lerobot_telecatch.daim.live import TeleopConfig, run
-    from lerobot_telecatch.daim.schedule import DAIMConfig
+    from lerobot_telecatch.policies.runtime import load_policy
 
     cfg = TeleopConfig(operator="expert", policy_path=tiny_checkpoint, episodes=1, episode_length=12, seed=5,
                        realtime=False, async_inference=True, out=str(tmp_path / "live"))
@@ -170,7 +196,7 @@ def test_pipelined_live_loop_executes_the_delayed_schedule_of_eval_teleop(tiny_c
     assert summary["late_plan_ticks"] == 0 and summary["plan_waits"] == 0  # not real time: every plan awaited
     live = np.array([json.loads(x)["action"] for x in (tmp_path / "live" / "frames.jsonl").read_text().splitlines()])
 
-    lp = load_policy("dp", tiny_checkpoint, n_action_steps=2)
+    lp = load_policy(tiny_checkpoint, n_action_steps=2, name="dp")
     attach_daim(lp.policy, DAIMConfig(mixer="daim"), preprocessor=lp.preprocessor)
     env = make_env(EvalTeleopConfig(operator="expert", episode_length=12), "ball", drives=False, point_cloud=False)
     delayed = _recorded_actions(env)
@@ -203,7 +229,7 @@ def test_real_time_loop_runs_late_plans_instead_of_stalling(tiny_checkpoint, tmp
 
 
 def test_lookahead_plan_executes_each_plan_one_tick_later():
-    from lerobot_telecatch.daim.eval_teleop import LookaheadPlan
+    from lerobot_telecatch.policies.runtime import LookaheadPlan
 
     plan = LookaheadPlan()
     # plans made on obs_0, obs_1, obs_2: (action for that tick, action for the tick after)
@@ -223,12 +249,13 @@ def test_policy_worker_reports_a_bad_checkpoint(tmp_path):
 def test_eval_episode_is_reproducible_whatever_ran_before(tiny_checkpoint):
     """The diffusion prior noise is seeded per episode: the same (method, env seed) gives the same actions
     even after other episodes consumed the global torch RNG."""
+    from lerobot_telecatch.core.daim_config import DAIMConfig
     from lerobot_telecatch.daim.denoise_hook import attach_daim
-    from lerobot_telecatch.daim.eval_teleop import EvalTeleopConfig, load_policy, make_env, run_episode
-    from lerobot_telecatch.daim.schedule import DAIMConfig
+    from lerobot_telecatch.daim.eval_teleop import EvalTeleopConfig, make_env, run_episode
+    from lerobot_telecatch.policies.runtime import load_policy
 
     cfg = EvalTeleopConfig(operator="expert", episode_length=12)
-    lp = load_policy("dp", tiny_checkpoint)
+    lp = load_policy(tiny_checkpoint, name="dp")
     attach_daim(lp.policy, DAIMConfig(mixer="daim"), preprocessor=lp.preprocessor)
     env = make_env(cfg, "ball", drives=False, point_cloud=False)
     first = run_episode(env, 7, lp)
@@ -238,3 +265,47 @@ def test_eval_episode_is_reproducible_whatever_ran_before(tiny_checkpoint):
     again = run_episode(env, 7, lp)
     assert first["mean_alpha"] is not None and first == again
     assert np.array_equal(env.unwrapped.data.qpos, hand_after_first)
+
+
+# Recorded from e2bea52, before eval-teleop and the live loop shared ``core.episode`` and ``policies.runtime``
+# (issue 12, helper H3: /tmp/h3_ref/digests.py gives the same values on the old and the merged code):
+# (success, dropped, mean alpha, "steps:digest" of tests/trajectory_digest.StepDigest).
+DAIM_EPISODE_SEED_5 = {0: (False, False, 0.000516759, "12:f2a4b968def533f6"),
+                       1: (False, False, 0.000516759, "12:3da14993da640d93")}
+# (ticks, sha256[:16] of the frames.jsonl actions rounded to 4 decimals) of `telecatch teleop`, seed 5
+LIVE_ACTIONS_SEED_5 = {"pure": (12, "c42ce2008aa06474"), "sync": (12, "96cff20c891dc784")}
+
+
+@pytest.mark.parametrize("delay_ticks", [0, 1])
+def test_policy_daim_episode_equals_the_recorded_one(tiny_checkpoint, delay_ticks):
+    from trajectory_digest import StepDigest
+
+    from lerobot_telecatch.core.daim_config import DAIMConfig
+    from lerobot_telecatch.daim.denoise_hook import attach_daim
+    from lerobot_telecatch.daim.eval_teleop import EvalTeleopConfig, make_env, run_episode
+    from lerobot_telecatch.policies.runtime import load_policy
+
+    lp = load_policy(tiny_checkpoint, n_action_steps=1 + delay_ticks)
+    attach_daim(lp.policy, DAIMConfig(mixer="daim"), preprocessor=lp.preprocessor)
+    env = make_env(EvalTeleopConfig(operator="expert", episode_length=12), "ball", drives=False, point_cloud=False)
+    steps = StepDigest(env)
+    out = run_episode(env, 5, lp, delay_ticks=delay_ticks)
+    steps.remove()
+    env.close()
+    assert (out["success"], out["dropped"], round(out["mean_alpha"], 9), steps.digest()) == \
+        DAIM_EPISODE_SEED_5[delay_ticks]
+
+
+@pytest.mark.parametrize("mode", sorted(LIVE_ACTIONS_SEED_5))
+def test_live_loop_actions_equal_the_recorded_ones(tiny_checkpoint, tmp_path, mode):
+    import hashlib
+
+    from lerobot_telecatch.daim.live import TeleopConfig, run
+
+    policy = {"sync": dict(policy_path=tiny_checkpoint, async_inference=False, n_action_steps=1)}.get(mode, {})
+    cfg = TeleopConfig(operator="expert", episodes=1, episode_length=12, seed=5, realtime=False,
+                       out=str(tmp_path / mode), **policy)
+    assert run(cfg) == 0
+    lines = (tmp_path / mode / "frames.jsonl").read_text().splitlines()
+    actions = np.round(np.array([json.loads(x)["action"] for x in lines]), 4) + 0.0
+    assert (len(actions), hashlib.sha256(actions.tobytes()).hexdigest()[:16]) == LIVE_ACTIONS_SEED_5[mode]

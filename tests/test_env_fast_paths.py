@@ -221,17 +221,6 @@ def test_step_equals_the_straightforward_computations(hand, obj, dtype):
     assert saw_contact and saw_drop  # both branches were exercised
 
 
-def test_fingertip_velocities_and_contacts_match_the_simulator_queries():
-    env = TelecatchEnv(hand="shadow", object="bear", point_cloud=False, render_mode=None)
-    m, d, idx = env.model, env.data, env.idx
-    codes = S.contact_codes(m, idx)
-    for _ in _frames(env, seed=2, n_steps=60, every=2, scale=1.2):
-        lin, ang = S.fingertip_vel(m, d, idx)
-        lin_l, ang_l = S.fingertip_vel_lists(m, d, idx)
-        assert np.array_equal(np.array(lin_l), lin) and np.array_equal(np.array(ang_l), ang)
-        assert S.contacts_fast(d, codes) == S.contacts(d, idx)
-
-
 def _random_reward_inputs(rng: np.random.Generator, n_act: int) -> dict:
     scale = 10.0 ** rng.uniform(-4, 2)
     q = rng.normal(size=4)

@@ -108,6 +108,23 @@ def test_make_env_with_two_envs():
     vec.close()
 
 
+def test_operator_env_id_is_registered_by_the_main_package(monkeypatch):
+    """``--env.operator=...`` names the gym id that ``lerobot_telecatch.daim.operator_env`` registers; without
+    it, one clear error (and an action log without an operator is refused)."""
+    from lerobot_env_telecatch.configuration_telecatch import TELEOP_ENV_ID
+    from lerobot_telecatch.daim import operator_env
+
+    cfg = TelecatchEnvConfig(point_cloud=False, operator="novice", action_log="steps.jsonl")
+    assert cfg.gym_id == TELEOP_ENV_ID == operator_env.TELEOP_ENV_ID
+    assert gym.registry[TELEOP_ENV_ID].entry_point == operator_env.TELEOP_ENTRY_POINT
+    assert cfg.gym_kwargs["action_log"] == "steps.jsonl" and cfg.gym_kwargs["operator"] == "novice"
+    monkeypatch.delitem(gym.registry, TELEOP_ENV_ID)
+    with pytest.raises(ModuleNotFoundError, match="needs the lerobot-telecatch package"):
+        cfg.create_envs(n_envs=1)
+    with pytest.raises(ValueError, match="action_log"):
+        TelecatchEnvConfig(point_cloud=False, action_log="steps.jsonl")
+
+
 def test_plugin_is_discoverable_by_distribution_name():
     """LeRobot imports installed distributions named lerobot_env_* (underscores, equal to the module)."""
     dist = importlib.metadata.distribution("lerobot_env_telecatch")

@@ -12,10 +12,10 @@ from lerobot.datasets.factory import resolve_delta_timestamps
 from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 from lerobot.policies.diffusion.modeling_diffusion import DiffusionModel
 from lerobot.policies.factory import get_policy_class, make_policy, make_pre_post_processors
-from lerobot.utils.constants import ACTION
+from lerobot_telecatch.core.keys import ACTION, OBS_ENV_STATE, OBS_POINT_CLOUD, OBS_STATE
 from lerobot_telecatch.policies import fast_dataset
 from lerobot_telecatch.policies.fast_unet import fast_conditional_sample
-from lerobot_telecatch.policies.pointcloud_diffusion import OBS_POINT_CLOUD, check_point_cloud
+from lerobot_telecatch.policies.pointcloud_diffusion import check_point_cloud
 from lerobot_telecatch.policies.pointcloud_encoder import DP3Encoder, U3REncoder, reconstruction_loss
 from lerobot_telecatch.policies.processor_pointcloud import PointCloudProcessorStep
 
@@ -120,8 +120,8 @@ def test_recon_subset_predicts_the_sampled_points_and_estimates_eq8_without_bias
 # Bad input
 # ---------------------------------------------------------------------------------------------------
 def _features(cloud_shape=(1300, 3)):
-    inputs = {"observation.state": PolicyFeature(FeatureType.STATE, (30,)),
-              "observation.environment_state": PolicyFeature(FeatureType.ENV, (31,))}
+    inputs = {OBS_STATE: PolicyFeature(FeatureType.STATE, (30,)),
+              OBS_ENV_STATE: PolicyFeature(FeatureType.ENV, (31,))}
     if cloud_shape is not None:
         inputs[OBS_POINT_CLOUD] = PolicyFeature(FeatureType.STATE, cloud_shape)
     return inputs, {ACTION: PolicyFeature(FeatureType.ACTION, (26,))}
@@ -151,7 +151,7 @@ def test_bad_cloud_values_name_the_feature_and_shape():
     check_point_cloud(torch.full((1, 1300, 3), 3e38))  # finite, though its float32 sum overflows
     step = PointCloudProcessorStep()
     with pytest.raises(ValueError, match=r"observation\.point_cloud.*missing"):
-        step.observation({"observation.state": torch.zeros(1, 30)})
+        step.observation({OBS_STATE: torch.zeros(1, 30)})
     assert step.observation({OBS_POINT_CLOUD: torch.zeros(1300, 3)})[OBS_POINT_CLOUD].shape == (1, 1300, 3)
 
 
@@ -211,7 +211,7 @@ def test_save_load_round_trip_bit_exact(policy_type, policy_dataset_root, tmp_pa
     pre2, post2 = make_pre_post_processors(loaded.config, pretrained_path=str(tmp_path))
     raw = _batch(policy.config, policy_dataset_root)
     a, b = pre(dict(raw)), pre2(dict(raw))
-    for k in (OBS_POINT_CLOUD, "observation.state", ACTION):
+    for k in (OBS_POINT_CLOUD, OBS_STATE, ACTION):
         assert torch.equal(a[k], b[k]), k
     assert any(type(s) is PointCloudProcessorStep for s in pre2.steps)
     # same actions from the same noise

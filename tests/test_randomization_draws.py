@@ -14,7 +14,6 @@ from lerobot_env_telecatch.randomization import (
     LANDING_CLEARANCE,
     Launch,
     _uniform,
-    random_quat,
     sample_episode_params,
     sample_launch,
 )
@@ -26,6 +25,14 @@ def test_uniform_from_random_equals_numpy_uniform():
         want = a.uniform(low, high, size=2000)
         got = [_uniform(u, low, high) for u in b.random(2000).tolist()]
         assert np.array_equal(want, np.array(got))
+
+
+def _random_quat(rng: np.random.Generator) -> np.ndarray:
+    """Shoemake's uniform unit quaternion from three draws, sign fixed to w >= 0 (as first written)."""
+    u1, u2, u3 = rng.random(3)  # numpy's sin / cos (the draws are under test, not the libm)
+    q = np.array([np.sqrt(1 - u1) * np.sin(2 * np.pi * u2), np.sqrt(1 - u1) * np.cos(2 * np.pi * u2),
+                  np.sqrt(u1) * np.sin(2 * np.pi * u3), np.sqrt(u1) * np.cos(2 * np.pi * u3)])
+    return q if q[0] >= 0 else -q
 
 
 def _sample_launch_per_call(rng: np.random.Generator, palm_pos: np.ndarray, cfg: LaunchConfig) -> Launch:
@@ -50,7 +57,7 @@ def _sample_launch_per_call(rng: np.random.Generator, palm_pos: np.ndarray, cfg:
     noise = rng.uniform(-cfg.position_noise, cfg.position_noise, size=3).tolist()
     start = [landing[0] - vx * fall_time + noise[0], landing[1] - vy * fall_time + noise[1], pz + height + noise[2]]
     ang_vel = rng.uniform(-cfg.spin, cfg.spin, size=3)
-    return Launch(pos=np.array(start, dtype=float), quat=random_quat(rng), lin_vel=np.array([vx, vy, 0.0], dtype=float),
+    return Launch(pos=np.array(start, dtype=float), quat=_random_quat(rng), lin_vel=np.array([vx, vy, 0.0], dtype=float),
                   ang_vel=ang_vel, landing=np.array(landing, dtype=float))
 
 
@@ -80,7 +87,8 @@ def test_sample_episode_params_equals_one_call_per_draw():
 def test_free_body_rotation_is_mj_kinematics_xmat():
     import mujoco
 
-    from lerobot_env_telecatch.catch_env import TelecatchEnv, _free_body_rotation
+    from lerobot_env_telecatch.catch_env import TelecatchEnv
+    from lerobot_env_telecatch.placement import free_body_rotation
 
     rng = np.random.default_rng(0)
     for hand, obj in [("shadow", "teapot"), ("linker16", "ball"), ("linker16", "truck")]:
@@ -91,7 +99,7 @@ def test_free_body_rotation_is_mj_kinematics_xmat():
             quat = rng.normal(size=4) * rng.uniform(0.5, 2.0)  # not normalised: mj_kinematics normalises
             d.qpos[idx.object_qpos + 3: idx.object_qpos + 7] = quat
             mujoco.mj_kinematics(m, d)
-            assert np.array_equal(_free_body_rotation(d.qpos[idx.object_qpos + 3: idx.object_qpos + 7]),
+            assert np.array_equal(free_body_rotation(d.qpos[idx.object_qpos + 3: idx.object_qpos + 7]),
                                   d.xmat[idx.object_body].reshape(3, 3))
 
 

@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
+from lerobot_telecatch.core.geometry import quat_to_rpy, rpy_to_quat
 from lerobot_telecatch.daim.retarget import (HAND_MAPS, HUMAN_JOINTS, JOINT_INDEX, HumanCalibration, Retargeter,
-                                             WristCalibration, WristPose, pose_fist, pose_open, pose_pinch,
-                                             quat_to_rpy, rpy_to_quat)
+                                             WristCalibration, WristPose, pose_fist, pose_open, pose_pinch)
 from lerobot_telecatch.daim.teleoperators import hand_layout
 
 HANDS = ("shadow", "linker16", "linker20")

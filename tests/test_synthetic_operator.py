@@ -12,9 +12,10 @@ import torch
 
 from lerobot_env_telecatch.catch_env import TelecatchEnv
 from lerobot_telecatch.daim.retarget import HUMAN_JOINTS, Retargeter
-from lerobot_telecatch.daim.synthetic_operator import (FLEX_MASK, ExpertObservation, OperatorProfile,
-                                                       SyntheticOperator, ballistic, closing_level, load_profile,
-                                                       time_to_height)
+from lerobot_telecatch.daim.operator_models import FLEX_MASK, ballistic, closing_level, time_to_height
+from lerobot_telecatch.daim.operator_profile import OperatorProfile, load_profile
+from lerobot_telecatch.daim.operator_skills import ExpertObservation
+from lerobot_telecatch.daim.synthetic_operator import SyntheticOperator
 
 torch.set_num_threads(1)
 OBJECTS = ["ball", "teapot"]

@@ -2,8 +2,6 @@
 from __future__ import annotations
 
 import math
-import os
-from dataclasses import replace
 
 import gymnasium as gym
 import mujoco
@@ -11,11 +9,14 @@ import numpy as np
 
 from . import sim_state as S
 from .actions import validate_action
-from .config import CatchConfig
+from .config import CatchConfig, make_config
+from .hands import FINGER_NAMES
 from .objects.base import ObjectModel
+from .placement import place_object
 from .point_cloud import CameraConfig, DepthCamera
 from .randomization import (EpisodeParamWriter, NominalParams, noisy_joint_positions, refresh_derived_constants,
                             sample_episode_params, sample_launch)
+from .rendering import make_renderer
 from .rewards import FusedReward, RewardCoefficients, reward_terms
 from .scene import N_BASE, build_scene
 from .success import is_dropped, is_holding, is_success, update_hold_streak
@@ -24,29 +25,13 @@ ENV_STATE_NAMES = (
     [f"object_pos_{a}" for a in "xyz"] + [f"object_quat_{a}" for a in "wxyz"]
     + [f"object_lin_vel_{a}" for a in "xyz"] + [f"object_ang_vel_{a}" for a in "xyz"]
     + [f"palm_pos_{a}" for a in "xyz"]
-    + [f"{f}_tip_pos_{a}" for f in ("thumb", "index", "middle", "ring", "little") for a in "xyz"]
+    + [f"{f}_tip_pos_{a}" for f in FINGER_NAMES for a in "xyz"]
 )
 ENV_STATE_DIM = len(ENV_STATE_NAMES)  # 31
 _IDENTITY_QUAT = np.array([1.0, 0.0, 0.0, 0.0])
 _FLOAT64 = np.dtype(np.float64)  # the native float64 descriptor (a singleton)
 _FLOAT32 = np.dtype(np.float32)
 _PARKED = np.array([0.0, 0.0, -5.0])  # the object's position while reset locates the palm
-
-
-def make_config(hand: str = "shadow", object: str = "ball", launch_mode: str | None = None,
-                episode_steps: int | None = None, point_cloud: bool | None = None,
-                randomize: bool | None = None, config: CatchConfig | None = None) -> CatchConfig:
-    cfg = config if config is not None else CatchConfig()
-    cfg = replace(cfg, hand=hand, object=object)
-    if launch_mode is not None:
-        cfg = replace(cfg, launch=replace(cfg.launch, mode=launch_mode))
-    if episode_steps is not None:
-        cfg = replace(cfg, episode_steps=episode_steps)
-    if point_cloud is not None:
-        cfg = replace(cfg, point_cloud=point_cloud)
-    if randomize is not None:
-        cfg = replace(cfg, randomization=replace(cfg.randomization, enabled=randomize))
-    return cfg
 
 
 class TelecatchEnv(gym.Env):
@@ -103,12 +88,15 @@ class TelecatchEnv(gym.Env):
         self._state_sites = np.concatenate([[idx.palm_site], idx.fingertip_sites]).astype(np.int64)
         self._state_site_flat = (3 * self._state_sites[:, None] + np.arange(3)).ravel()  # into site_xpos.ravel()
         self._contact_codes = S.contact_codes(m, idx).tolist()
-        self._tip_bodies = m.site_bodyid[idx.fingertip_sites].copy()
-        self._tip_roots = m.body_rootid[self._tip_bodies].copy()
         # the tip bodies' cvel rows as one flat take; the subtree centre of mass of their kinematic
-        # tree (one root: the base) as one row
-        self._tip_cvel_flat = (6 * self._tip_bodies[:, None] + np.arange(6)).ravel()
-        self._tip_root = int(self._tip_roots[0]) if len(set(self._tip_roots.tolist())) == 1 else None
+        # tree (one root: the base every hand is mounted on) as one row
+        tip_bodies = m.site_bodyid[idx.fingertip_sites]
+        self._tip_cvel_flat = (6 * tip_bodies[:, None] + np.arange(6)).ravel()
+        tip_roots = set(m.body_rootid[tip_bodies].tolist())
+        if len(tip_roots) != 1:
+            raise ValueError(f"hand {self.cfg.hand!r}: its fingertip sites lie in {len(tip_roots)} kinematic "
+                             "trees; expected one (the base the scene mounts the hand on)")
+        self._tip_root = tip_roots.pop()
         self._views_of = None  # the MjData the cached views below look into
         # reset: the nominal hand pose and the initial ctrl
         self._hand_qpos = S.contiguous_index(idx.hand_qpos)
@@ -138,10 +126,8 @@ class TelecatchEnv(gym.Env):
         self._v_obj_w = d.qvel[od + 3: od + 6]
         self._v_obj_rot = d.xmat[idx.object_body].reshape(3, 3)
         self._v_site_xpos_flat = _flat_view(d.site_xpos)
-        self._v_cvel = d.cvel
         self._v_cvel_flat = _flat_view(d.cvel)
-        self._v_com = d.subtree_com
-        self._v_tip_com = None if self._tip_root is None else d.subtree_com[self._tip_root]
+        self._v_tip_com = d.subtree_com[self._tip_root]
         self._v_force = d.actuator_force[N_BASE:]
         self._v_vel = d.actuator_velocity[N_BASE:]
         self._v_ctrl = d.ctrl
@@ -151,6 +137,12 @@ class TelecatchEnv(gym.Env):
     def task_description(self) -> str:
         """Natural-language task (LeRobot's eval passes it to language-conditioned policies)."""
         return self.idx.obj.task
+
+    @property
+    def task(self) -> str:
+        """The same text: LeRobot 0.6.1's eval probes every sub-env for ``task``, and a worker of an async
+        vector env (``--eval.batch_size`` > 1) dies on a missing attribute."""
+        return self.task_description
 
     # ---- names, for datasets and docs
     @property
@@ -197,23 +189,8 @@ class TelecatchEnv(gym.Env):
         return self._observation(), self._info(n_contacts=0, holding=False)
 
     def _place_object(self, pos, quat, lin_vel, ang_vel, positions_only: bool = False) -> None:
-        """Set the object's free joint (world-frame velocities) and recompute derived quantities: all of
-        them (``mj_forward``), or with ``positions_only`` the poses (``mj_kinematics``: bodies, sites,
-        geoms) and cameras / lights, what a reset's observation, cloud and frame read. The next
-        ``mj_step`` starts with its own ``mj_forward`` from the state alone (its solver's warm start,
-        ``qacc_warmstart``, is only written by a step), so the trajectory is the same bit for bit
-        (tests/test_randomization_draws.py), ~20 us cheaper per reset."""
-        m, d, idx = self.model, self.data, self.idx
-        d.qpos[idx.object_qpos: idx.object_qpos + 3] = pos
-        d.qpos[idx.object_qpos + 3: idx.object_qpos + 7] = _normalized(quat)
-        d.qvel[idx.object_dof: idx.object_dof + 3] = lin_vel
-        rot = _free_body_rotation(d.qpos[idx.object_qpos + 3: idx.object_qpos + 7])
-        d.qvel[idx.object_dof + 3: idx.object_dof + 6] = rot.T @ np.asarray(ang_vel)
-        if positions_only:
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_camlight(m, d)
-        else:
-            mujoco.mj_forward(m, d)
+        """``placement.place_object`` on this env's simulation."""
+        place_object(self.model, self.data, self.idx, pos, quat, lin_vel, ang_vel, positions_only)
 
     def step(self, action):
         # The same numbers as the straightforward code (``validate_action``, ``to_ctrl``,
@@ -278,17 +255,10 @@ class TelecatchEnv(gym.Env):
 
     def _step_reward(self, st: list, a: np.ndarray, dropped_now: bool) -> tuple[float, dict]:
         """(reward, weighted terms) of ``_reward_terms`` + ``total_reward``; ``st`` = the state as a list."""
-        target = self.target_quat.tolist()
-        tips = st[16:31]
-        if self._v_tip_com is not None:  # every fingertip in one kinematic tree (always, with the base)
-            return self._fused_reward.from_tip_rows(
-                st[13:16], st[0:3], st[3:7], target, tips, self._v_cvel_flat.take(self._tip_cvel_flat).tolist(),
-                self._v_tip_com.tolist(), a[N_BASE:], self._v_force, self._v_vel, dropped_now)
-        tips = [tips[i: i + 3] for i in range(0, len(tips), 3)]
-        tip_lin, tip_ang = S.site_vel_from_com(self._v_cvel.take(self._tip_bodies, axis=0).tolist(),
-                                               self._v_com.take(self._tip_roots, axis=0).tolist(), tips)
-        return self._fused_reward.from_lists(st[13:16], st[0:3], st[3:7], target, tips, tip_lin, tip_ang,
-                                             a[N_BASE:], self._v_force, self._v_vel, dropped_now)
+        return self._fused_reward.from_tip_rows(
+            st[13:16], st[0:3], st[3:7], self.target_quat.tolist(), st[16:31],
+            self._v_cvel_flat.take(self._tip_cvel_flat).tolist(), self._v_tip_com.tolist(), a[N_BASE:],
+            self._v_force, self._v_vel, dropped_now)
 
     def _reward_terms(self, action: np.ndarray, dropped_now: bool) -> dict:
         """The unweighted Eq. 3 terms of the current state by the pure functions (the reference that
@@ -378,24 +348,6 @@ def _flat_view(a: np.ndarray) -> np.ndarray:
     return flat
 
 
-def _free_body_rotation(qpos_quat: np.ndarray) -> np.ndarray:
-    """(3, 3) world rotation of a free body from its joint's qpos quaternion: what ``mj_kinematics``
-    writes to ``xmat`` (it normalises a copy, then converts), without the full pass (~8 us per reset)."""
-    quat = np.array(qpos_quat, dtype=np.float64)
-    mujoco.mju_normalize4(quat)
-    rot = np.empty(9)
-    mujoco.mju_quat2Mat(rot, quat)
-    return rot.reshape(3, 3)
-
-
-def _normalized(quat) -> np.ndarray:
-    """``np.asarray(quat) / np.linalg.norm(quat)``; for float64 the norm's own sqrt(q . q)."""
-    q = np.asarray(quat)
-    if q.dtype != np.float64:
-        return q / np.linalg.norm(q)
-    return q / math.sqrt(q.dot(q))
-
-
 def _spawn(rng: np.random.Generator) -> np.random.Generator:
     """An independent stream derived from ``rng``'s seed without drawing from it, so the point cloud
     never shifts the episodes (launches, randomisation) of a seed."""
@@ -403,19 +355,3 @@ def _spawn(rng: np.random.Generator) -> np.random.Generator:
         return rng.spawn(1)[0]
     except (TypeError, ValueError, AttributeError):  # a bit generator without a SeedSequence
         return rng
-
-
-def make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
-    """An offscreen renderer, or a RuntimeError that says how to get one.
-
-    MuJoCo picks its GL backend from ``MUJOCO_GL`` when it is first imported; this package sets
-    ``MUJOCO_GL=egl`` by default (see ``__init__``) unless the user chose one.
-    """
-    try:
-        return mujoco.Renderer(model, height=height, width=width)
-    except Exception as err:  # noqa: BLE001
-        raise RuntimeError(
-            f"offscreen rendering failed with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: {err}. Install EGL "
-            "(Debian: libegl1) or OSMesa (libosmesa6) and set MUJOCO_GL=egl or MUJOCO_GL=osmesa before mujoco "
-            "is imported. Observations (including point clouds) do not need rendering; only render() does."
-        ) from err

@@ -1,7 +1,7 @@
 """The catching task's settings, in one dataclass (every threshold is defined here, once)."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 LAUNCH_MODES = ("drop", "throw_x", "throw")
 
@@ -99,3 +99,20 @@ class CatchConfig:
 def headless_config(launch_mode: str = "throw") -> CatchConfig:
     """The state-only setting of RL, expert evaluation and baselines: no point cloud, no visual meshes."""
     return CatchConfig(point_cloud=False, visual_meshes=False, launch=LaunchConfig(mode=launch_mode))
+
+
+def make_config(hand: str = "shadow", object: str = "ball", launch_mode: str | None = None,
+                episode_steps: int | None = None, point_cloud: bool | None = None,
+                randomize: bool | None = None, config: CatchConfig | None = None) -> CatchConfig:
+    """``config`` (default ``CatchConfig()``) with the env's keyword arguments applied (None: keep)."""
+    cfg = config if config is not None else CatchConfig()
+    cfg = replace(cfg, hand=hand, object=object)
+    if launch_mode is not None:
+        cfg = replace(cfg, launch=replace(cfg.launch, mode=launch_mode))
+    if episode_steps is not None:
+        cfg = replace(cfg, episode_steps=episode_steps)
+    if point_cloud is not None:
+        cfg = replace(cfg, point_cloud=point_cloud)
+    if randomize is not None:
+        cfg = replace(cfg, randomization=replace(cfg.randomization, enabled=randomize))
+    return cfg

@@ -3,6 +3,11 @@
 Observation keys map onto LeRobot's names: ``agent_pos`` -> ``observation.state``,
 ``environment_state`` -> ``observation.environment_state``, ``point_cloud`` ->
 ``observation.point_cloud`` (LeRobot's ``preprocess_observation`` handles the last one generically).
+
+With ``--env.operator=...`` the env is ``TELEOP_ENV_ID``: the catching env inside the teleoperation wrapper
+of the main package (``lerobot_telecatch.daim.operator_env``, which registers that id when LeRobot's plugin
+discovery imports ``lerobot_telecatch``). This package refers to the id by name only: it imports nothing
+from ``lerobot_telecatch``.
 """
 from __future__ import annotations
 
@@ -16,7 +21,7 @@ from .catch_env import ENV_STATE_DIM
 from .hands import get_hand
 
 OBS_POINT_CLOUD = "observation.point_cloud"
-
+TELEOP_ENV_ID = "lerobot_telecatch/CatchTeleop-v0"  # registered by lerobot_telecatch.daim.operator_env
 
 
 def hand_sizes(hand: str) -> tuple[int, int]:
@@ -46,13 +51,17 @@ class TelecatchEnvConfig(EnvConfig):
     point_cloud: bool = True
     randomize: bool = True
     render_mode: str = "rgb_array"
-    # Teleoperation (issue 5, see operator_wrapper.py): a synthetic profile (novice/expert/ideal or a JSON
-    # path), "udp[:PORT]" or "replay:PATH" adds observation.teleop_action / teleop_valid / object_dynamics;
-    # operator_drives=True executes the operator's action (Tele-Pure). None = no operator.
+    # Teleoperation (needs lerobot-telecatch: lerobot_telecatch/daim/operator_env.py): a synthetic profile
+    # (novice/expert/ideal or a JSON path), "udp[:PORT]" or "replay:PATH" adds observation.teleop_action /
+    # teleop_valid / object_dynamics; operator_drives=True executes the operator's action (Tele-Pure).
+    # None = no operator.
     operator: str | None = None
     operator_seed: int = 0
     operator_drives: bool = False
     operator_dynamics: str = "sim"
+    # With an operator: append one JSON line per step to this file (what the env was sent, what it executed,
+    # the operator's reference; lerobot_telecatch/daim/action_log.py). None = no log.
+    action_log: str | None = None
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(
         default_factory=lambda: {
@@ -64,6 +73,9 @@ class TelecatchEnvConfig(EnvConfig):
     )
 
     def __post_init__(self):
+        if self.action_log and not self.operator:
+            raise ValueError(f"action_log={self.action_log!r} records the operator wrapper's steps: set an operator "
+                             "too (e.g. --env.operator=novice)")
         n_action, n_state = hand_sizes(self.hand)
         self.features.setdefault(ACTION, PolicyFeature(type=FeatureType.ACTION, shape=(n_action,)))
         self.features.setdefault("agent_pos", PolicyFeature(type=FeatureType.STATE, shape=(n_state,)))
@@ -77,11 +89,15 @@ class TelecatchEnvConfig(EnvConfig):
 
     @property
     def gym_id(self) -> str:
-        if self.operator:
-            from .operator_wrapper import TELEOP_ENV_ID
+        if not self.operator:
+            return super().gym_id
+        import gymnasium as gym
 
-            return TELEOP_ENV_ID
-        return super().gym_id
+        if TELEOP_ENV_ID not in gym.registry:
+            raise ModuleNotFoundError(
+                f"operator={self.operator!r} needs the lerobot-telecatch package (pip install lerobot-telecatch): "
+                f"it registers the teleoperation env {TELEOP_ENV_ID!r}, which is not registered in this process")
+        return TELEOP_ENV_ID
 
     @property
     def gym_kwargs(self) -> dict:
@@ -99,4 +115,5 @@ class TelecatchEnvConfig(EnvConfig):
         if not self.operator:
             return {}
         return {"operator": self.operator, "operator_seed": self.operator_seed,
-                "operator_drives": self.operator_drives, "operator_dynamics": self.operator_dynamics}
+                "operator_drives": self.operator_drives, "operator_dynamics": self.operator_dynamics,
+                "action_log": self.action_log}

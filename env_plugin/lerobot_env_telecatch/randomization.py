@@ -24,12 +24,8 @@ class Launch:
     landing: np.ndarray    # (3,) where the ballistic path crosses the landing height
 
 
-def random_quat(rng: np.random.Generator) -> np.ndarray:
-    """Uniformly distributed unit quaternion (Shoemake)."""
-    return _quat_from_uniforms(*rng.random(3).tolist())
-
-
 def _quat_from_uniforms(u1: float, u2: float, u3: float) -> np.ndarray:
+    """A uniformly distributed unit quaternion (w, x, y, z), w >= 0, from three uniforms in [0, 1) (Shoemake)."""
     a, b = np.sqrt(1 - u1), np.sqrt(u1)
     q = np.array([a * np.sin(2 * np.pi * u2), a * np.cos(2 * np.pi * u2),
                   b * np.sin(2 * np.pi * u3), b * np.cos(2 * np.pi * u3)])

@@ -165,7 +165,7 @@ class FusedReward:
     def from_tip_rows(self, palm, obj, quat, target, tips, cvel, com, action, torque, joint_vel,
                       dropped_this_step) -> tuple[float, dict[str, float]]:
         """``from_lists`` with the fingertip velocities computed on the way, as
-        ``sim_state.site_vel_from_com`` computes them (the same float operations): ``tips`` = the
+        ``mj_objectVelocity`` computes them (the same float operations as ``mju_cross``): ``tips`` = the
         fingertip site positions as one flat list (x, y, z per tip), ``cvel`` = their bodies' ``cvel``
         rows as one flat list (6 per tip), ``com`` = [x, y, z], the subtree centre of mass of their
         common kinematic tree."""

@@ -28,12 +28,6 @@ def palm_pos(data: mujoco.MjData, idx: SceneIndex) -> np.ndarray:  # (3,)
     return data.site_xpos[idx.palm_site].copy()
 
 
-def palm_normal(data: mujoco.MjData, idx: SceneIndex) -> np.ndarray:  # (3,) unit
-    """The palm's outward normal: the base's +z axis (hands are mounted palm-up on the base)."""
-    base = idx.hand_bodies[0]
-    return data.xmat[base].reshape(3, 3)[:, 2].copy()
-
-
 def fingertip_pos(data: mujoco.MjData, idx: SceneIndex) -> np.ndarray:  # (5, 3)
     return data.site_xpos[idx.fingertip_sites].copy()
 
@@ -46,26 +40,6 @@ def fingertip_vel(model: mujoco.MjModel, data: mujoco.MjData, idx: SceneIndex) -
     for i, site in enumerate(idx.fingertip_sites):
         mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, int(site), res, 0)
         ang[i], lin[i] = res[:3], res[3:]
-    return lin, ang
-
-
-def fingertip_vel_lists(model: mujoco.MjModel, data: mujoco.MjData, idx: SceneIndex) -> tuple[list, list]:
-    """``fingertip_vel`` as Python lists (linear, angular: one [x, y, z] per fingertip), the same numbers."""
-    bodies = model.site_bodyid[idx.fingertip_sites]
-    return site_vel_from_com(data.cvel[bodies].tolist(), data.subtree_com[model.body_rootid[bodies]].tolist(),
-                             data.site_xpos[idx.fingertip_sites].tolist())
-
-
-def site_vel_from_com(cvel: list, com: list, site_pos: list) -> tuple[list, list]:
-    """World-frame (linear, angular) velocity of sites from their bodies' ``cvel`` rows (angular,
-    linear at the subtree's centre of mass ``com``), as ``mj_objectVelocity`` computes it:
-    v_site = v_com - (p_site - p_com) x w, the cross product written out as ``mju_cross`` does.
-    A handful of floats is cheaper in plain Python than in numpy calls."""
-    lin, ang = [], []
-    for (w0, w1, w2, v0, v1, v2), (c0, c1, c2), (p0, p1, p2) in zip(cvel, com, site_pos):
-        d0, d1, d2 = p0 - c0, p1 - c1, p2 - c2
-        lin.append([v0 - (d1 * w2 - d2 * w1), v1 - (d2 * w0 - d0 * w2), v2 - (d0 * w1 - d1 * w0)])
-        ang.append([w0, w1, w2])
     return lin, ang
 
 
@@ -114,14 +88,6 @@ def contact_codes(model: mujoco.MjModel, idx: SceneIndex) -> np.ndarray:
     codes[idx.floor_geom] = CODE_FLOOR
     codes[idx.object_geom_mask] = CODE_OBJECT
     return codes
-
-
-def contacts_fast(data: mujoco.MjData, codes: np.ndarray) -> tuple[int, bool]:
-    """``contacts`` from precomputed ``contact_codes``: object-hand contacts sum to 3, object-floor to 9."""
-    if data.ncon == 0:
-        return 0, False
-    counts = np.bincount(codes[data.contact.geom].sum(axis=1), minlength=10)
-    return int(counts[CODE_OBJECT + CODE_HAND]), bool(counts[CODE_OBJECT + CODE_FLOOR])
 
 
 def contiguous_index(ids) -> slice | np.ndarray:

@@ -9,13 +9,14 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 from tqdm import tqdm
 
 from lerobot_env_telecatch.catch_env import TelecatchEnv
 from lerobot_env_telecatch.objects import get_object
 
-from ..baselines import fixed_time_grasp, still_cup
+from ..baselines import as_action_source, fixed_time_grasp, still_cup
+from ..core.episode import run_episode
+from ..core.keys import POINT_CLOUD
 from ..stats import Rate
 from ..viz.media import side_by_side, write_grid, write_point_cloud_png, write_video
 
@@ -42,16 +43,9 @@ def _policy(hand: str):
 
 
 def _rollout(env: TelecatchEnv, policy, seed: int, record: bool):
-    obs, info = env.reset(seed=seed)
-    frames = [env.render()] if record else []
-    step, done, first_cloud = 0, False, obs.get("point_cloud")
-    while not done:
-        obs, _, terminated, truncated, info = env.step(policy(env, obs, step))
-        step += 1
-        done = terminated or truncated
-        if record:
-            frames.append(env.render())
-    return info, frames, first_cloud, obs.get("point_cloud")
+    """(last info, rendered frames or [], the first and the last point cloud) of one seeded episode."""
+    ep = run_episode(env, seed, as_action_source(env, policy), record=record)
+    return ep.info, ep.frames, ep.first_obs.get(POINT_CLOUD), ep.last_obs.get(POINT_CLOUD)
 
 
 def run(cfg: DemoConfig) -> int:

@@ -5,6 +5,18 @@ Per frame: ``observation.state`` (base + hand joint positions), ``observation.en
 (1300 x 3, world frame, m), ``action`` (normalised actuator targets in [-1, 1]), ``next.reward``,
 ``next.success``, ``next.done``, and ``episode_split`` (0 = train, 1 = val, constant per episode).
 Episode metadata (hand, object, seed, launch mode, split) is kept in ``meta/telecatch_episodes.jsonl``.
+
+Stored form of the cloud: float32 metres on a grid of ``CLOUD_GRID_M`` = 2^-10 m (0.98 mm): every
+coordinate rounded to the nearest multiple (``store_cloud``), an error of at most 0.49 mm. The values
+keep LeRobot's float32 everywhere (readers, stats, policies: as before), but their low mantissa bits
+are zero, so the parquet files compress: with the collector's data-file encoding (zstd, byte stream
+split; ``expert/merge.py``) a frame costs ~4.7 KB instead of 16 KB, with LeRobot's own writer (snappy)
+~8.2 KB. The grid is exact in float32 for any |x| < 2^13 m. Measured against float16 (5.4 KB per frame,
+and a float16 -> float32 conversion in every read and a slower parquet writer path): see BENCHMARKS.md.
+Datasets written before (float32 off the grid) have the same features and load the same way.
+
+Another writer (e.g. a LeRobot ``Robot`` for ``lerobot-record``) gets the same dataset with
+``dataset_features(...)`` for its features and ``make_frame(...)`` (or ``store_cloud``) for its frames.
 """
 from __future__ import annotations
 
@@ -16,6 +28,8 @@ from .keys import ACTION, AGENT_POS, ENV_STATE, OBS_ENV_STATE, OBS_POINT_CLOUD, 
 
 FPS = 60
 SPLITS = ("train", "val")
+CLOUD_GRID_M = 2.0 ** -10        # the stored cloud's grid (m): at most CLOUD_GRID_M / 2 = 0.49 mm of rounding
+LEROBOT_DEFAULT_KEYS = ("timestamp", "frame_index", "episode_index", "index", "task_index")
 
 
 def dataset_features(state_names: list[str], action_names: list[str], n_points: int = 1300) -> dict:
@@ -32,13 +46,25 @@ def dataset_features(state_names: list[str], action_names: list[str], n_points: 
     }
 
 
+def store_cloud(cloud: np.ndarray, grid_m: float | None = CLOUD_GRID_M) -> np.ndarray:
+    """(N, 3) metres -> the stored form: float32 rounded to the nearest multiple of ``grid_m`` (a power of
+    two, so the rounding is exact arithmetic; None: no rounding). The cloud must be finite."""
+    cloud = np.asarray(cloud, dtype=np.float32)
+    if not np.isfinite(cloud).all():
+        raise ValueError(f"{OBS_POINT_CLOUD}: non-finite coordinates; expected an (N, 3) cloud in metres")
+    if grid_m is None:
+        return cloud
+    scale = np.float32(1.0 / grid_m)
+    return np.round(cloud * scale) / scale
+
+
 def make_frame(obs: dict, action: np.ndarray, reward: float, success: bool, done: bool, split: int,
                task: str) -> dict:
     """One ``add_frame`` dict from an env observation and the action taken in it."""
     return {
         OBS_STATE: np.asarray(obs[AGENT_POS], dtype=np.float32),
         OBS_ENV_STATE: np.asarray(obs[ENV_STATE], dtype=np.float32),
-        OBS_POINT_CLOUD: np.asarray(obs[POINT_CLOUD], dtype=np.float32),
+        OBS_POINT_CLOUD: store_cloud(obs[POINT_CLOUD]),
         ACTION: np.asarray(action, dtype=np.float32),
         "next.reward": np.array([reward], dtype=np.float32),
         "next.success": np.array([success], dtype=bool),
@@ -46,3 +72,18 @@ def make_frame(obs: dict, action: np.ndarray, reward: float, success: bool, done
         "episode_split": np.array([split], dtype=np.int64),
         "task": task,
     }
+
+
+def matches_schema(features: dict) -> bool:
+    """True when ``features`` (a dataset's, LeRobot's defaults included) are exactly this schema's keys,
+    dtypes and shapes, for any state / action size and number of points."""
+    try:
+        expected = dataset_features(features[OBS_STATE]["names"] or [""] * features[OBS_STATE]["shape"][0],
+                                    features[ACTION]["names"] or [""] * features[ACTION]["shape"][0],
+                                    n_points=int(features[OBS_POINT_CLOUD]["shape"][0]))
+    except (KeyError, TypeError, IndexError):
+        return False
+    if set(features) - set(LEROBOT_DEFAULT_KEYS) != set(expected):
+        return False
+    return all(features[k]["dtype"] == ft["dtype"] and tuple(features[k]["shape"]) == tuple(ft["shape"])
+               for k, ft in expected.items())

@@ -17,6 +17,7 @@ OBS_STATE = "observation.state"
 OBS_ENV_STATE = "observation.environment_state"
 OBS_POINT_CLOUD = "observation.point_cloud"
 ACTION = "action"
+ACTION_IS_PAD = "action_is_pad"  # (B, horizon) bool: LeRobot's mask of the action frames past an episode's end
 TELEOP_ACTION_KEY = "observation.teleop_action"     # (B, A) the operator's reference, env action space
 TELEOP_VALID_KEY = "observation.teleop_valid"       # (B, 1) 1 = fresh reference, 0 = none
 OBJECT_DYNAMICS_KEY = "observation.object_dynamics"  # (B, 6) object linear (m/s) + angular (rad/s) velocity

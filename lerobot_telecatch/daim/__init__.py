@@ -1,11 +1,17 @@
 """DAIM shared autonomy (paper Sec. "DAIM", Eqs. 11-14, Algorithm 2).
 
-- ``schedule``: alpha(k), alpha_max, u and ``DAIMConfig`` (pure functions, the paper's defaults);
+- ``schedule``: alpha(k), alpha_max, u and every mixer's weights (the pure functions the hook runs);
+  ``DAIMConfig`` (``core.daim_config``: the paper's defaults);
 - ``denoise_hook``: ``attach_daim(policy, DAIMConfig(mixer=...))`` puts a mixer inside any LeRobot
   diffusion-family policy's denoising loop (``diffusion``, ``dp3``, ``dp_u3r``);
+- ``operator_env``: the env wrapper that adds the operator's reference to the observation (gym id
+  ``lerobot_telecatch/CatchTeleop-v0``, what ``--env.type=telecatch --env.operator=...`` builds);
+  ``action_log``: its optional per-step log of what was executed (``--env.action_log``);
 - ``retarget``: human glove angles + wrist pose -> each robot hand's actuator targets;
 - ``glove_protocol`` / ``glove_udp`` / ``replay``: the glove datagram schema, receiver, recordings;
-- ``synthetic_operator``: a seeded simulated human with the paper's four failure modes;
+- ``synthetic_operator``: a seeded simulated human with the paper's four failure modes (its profile in
+  ``operator_profile``, its error and prediction models in ``operator_models``, its skills in
+  ``operator_skills``);
 - ``teleoperators``: LeRobot ``Teleoperator`` types (imported lazily below, for LeRobot's factory);
 - ``eval_teleop`` / ``live``: ``telecatch eval-teleop`` and ``telecatch teleop``.
 """

@@ -10,7 +10,7 @@ i.e. our ``dp3`` and ``dp_u3r``. Two things are patched, both on the *instance*:
    noisiest step; K = last), so alpha(k) grows as denoising proceeds whatever order the scheduler
    numbers its own timesteps in. Outside a mixing context the proxy is a pass-through.
 2. ``policy.predict_action_chunk`` reads the teleop reference and the object dynamics from the batch
-   (keys below, produced by ``lerobot_env_telecatch.operator_wrapper``), opens the mixing context for
+   (keys below, produced by ``lerobot_telecatch.daim.operator_env``), opens the mixing context for
    that one call, and closes it. ``policy.select_action`` also flushes the queued action chunk when the
    reference appears or disappears, so a silent glove falls back to the policy alone at the very next
    control tick (and a reconnected one takes effect at once).
@@ -24,7 +24,6 @@ from the policy's preprocessor stats with ``action_normalizer_from_processor``).
 """
 from __future__ import annotations
 
-import functools
 import logging
 import math
 from dataclasses import dataclass
@@ -36,7 +35,7 @@ from torch import Tensor
 from ..core.daim_config import register_denoise_hook
 from ..core.keys import ACTION as ACTION_KEY
 from ..core.keys import OBJECT_DYNAMICS_KEY, TELEOP_ACTION_KEY, TELEOP_VALID_KEY
-from .schedule import DAIMConfig, alpha_max, cosine_ramp, dynamic_factor  # noqa: F401  (docs/tests)
+from .schedule import DAIMConfig, dynamics_gains, mix, mixer_weights
 
 _log = logging.getLogger(__name__)
 
@@ -50,12 +49,6 @@ class MixContext:
     valid: list[bool]    # B: this element has a usable reference
     a_max: list[float]   # B: DAIM's alpha_max (Eq. 13) from this chunk's object dynamics
     u: list[float]       # B: dynamic factor (Eq. 14)
-
-
-@functools.lru_cache(maxsize=16)
-def _cosine_ramps(n_steps: int) -> tuple[float, ...]:
-    """``cosine_ramp(k, K)`` for k = 1..K."""
-    return tuple(cosine_ramp(k, n_steps) for k in range(1, n_steps + 1))
 
 
 class MixingScheduler:
@@ -73,7 +66,7 @@ class MixingScheduler:
         self.n_steps = 0               # K
         self._inject_after: int | None = None
         self._inject_t: int | None = None
-        self._weights: list[list[float]] | None = None  # K x B: this chunk's weight after each step
+        self._weights: list[list[float]] | None = None  # B x K: this chunk's weight after each step
         self._step_weights: list = []  # K: what ``after_step`` blends with (a float at B = 1, else (B, 1, 1))
         self._any_weight = False
 
@@ -83,7 +76,9 @@ class MixingScheduler:
     @property
     def alpha_trace(self) -> list[Tensor]:
         """The weight applied after each step of the current / last chunk so far: k tensors of shape (B,)."""
-        return [torch.tensor(w, dtype=torch.float32) for w in (self._weights or [])[: self.k]]
+        if not self._weights:
+            return []
+        return list(torch.tensor(self._weights, dtype=torch.float32).T[: self.k].unbind(0))
 
     def set_timesteps(self, num_inference_steps, *args, **kwargs):
         if args or kwargs or getattr(self.inner, "num_inference_steps", None) != num_inference_steps:
@@ -96,10 +91,10 @@ class MixingScheduler:
         ctx = self.context
         if ctx is not None:
             w = self._weights = self.weights()  # every step's weight at once, so each step costs one lerp
-            self._any_weight = self.cfg.mixer != "forward_diffuse" and any(x > 0 for row in w for x in row)
+            self._any_weight = self.cfg.mixer != "forward_diffuse" and any(x > 0 for col in w for x in col)
             if self._any_weight:
-                self._step_weights = ([row[0] for row in w] if len(ctx.valid) == 1 else list(
-                    ctx.x_ref.new_tensor(w)[:, :, None, None].unbind(0)))
+                self._step_weights = (w[0] if len(ctx.valid) == 1 else list(
+                    ctx.x_ref.new_tensor(w).T[:, :, None, None].unbind(0)))
         self._plan_forward_diffusion()
 
     def _plan_forward_diffusion(self) -> None:
@@ -116,17 +111,9 @@ class MixingScheduler:
                 return
 
     def weights(self) -> list[list[float]]:
-        """K x B weight of the reference after steps k = 1..K for the configured mixer (0 where invalid)."""
-        ctx, cfg, n = self.context, self.cfg, self.n_steps
-        if cfg.mixer in ("none", "forward_diffuse"):
-            return [[0.0] * len(ctx.valid) for _ in range(n)]
-        if cfg.mixer == "teleop":
-            return [[float(v) for v in ctx.valid] for _ in range(n)]
-        if cfg.mixer == "switch":
-            slow = [float(v and u < cfg.switch_u) for v, u in zip(ctx.valid, ctx.u)]
-            return [[s if k / n > cfg.switch_step_fraction else 0.0 for s in slow] for k in range(1, n + 1)]
-        gain = [a if v else 0.0 for v, a in zip(ctx.valid, ctx.a_max)]
-        return [[ramp * g for g in gain] for ramp in _cosine_ramps(n)]  # daim, Eq. 12
+        """B x K weight of the reference after steps k = 1..K for the configured mixer (0 where invalid)."""
+        ctx = self.context
+        return mixer_weights(self.cfg, self.n_steps, ctx.valid, ctx.u, ctx.a_max)
 
     def step(self, model_output, timestep, sample, *args, **kwargs):
         out = self.inner.step(model_output, timestep, sample, *args, **kwargs)
@@ -157,9 +144,8 @@ class MixingScheduler:
             return x_hat
         if not self._any_weight:
             return x_hat
-        # Eq. 11, x^ + a (x_ref - x^), as a lerp: exactly x^ where a = 0 and exactly x_ref where a = 1
-        # (the reference is finite: zeros where invalid)
-        return torch.lerp(x_hat, ctx.x_ref, self._step_weights[self.k - 1])  # (B, H, A), (B, 1, A), a or (B, 1, 1)
+        # Eq. 11 (the reference is finite: zeros where invalid)
+        return mix(x_hat, ctx.x_ref, self._step_weights[self.k - 1])  # (B, H, A), (B, 1, A), a or (B, 1, 1)
 
 
 # ---- action normalisation (the reference must live where the policy denoises) ----------------------
@@ -263,7 +249,9 @@ class DAIMHandle:
     def last_alpha(self) -> Tensor | None:
         """(B,) weight applied at the last denoising step of the last chunk (what the executed action saw)."""
         sched = self.scheduler
-        return torch.tensor(sched._weights[sched.k - 1], dtype=torch.float32) if sched._weights and sched.k else None
+        if not sched._weights or not sched.k:
+            return None
+        return torch.tensor([col[sched.k - 1] for col in sched._weights], dtype=torch.float32)
 
     def detach(self) -> None:
         self.model.noise_scheduler = self.scheduler.inner
@@ -286,17 +274,15 @@ class DAIMHandle:
         ref, valid = _reference(batch)                       # (B, A), B
         x_ref = self.action_normalizer(ref)[:, None, :]       # (B, 1, A)
         if OBJECT_DYNAMICS_KEY in batch:
-            speeds = [(math.hypot(*row[-6:-3]), math.hypot(*row[-3:]))  # |v| m/s, |w| rad/s
-                      for row in _rows(batch[OBJECT_DYNAMICS_KEY], len(valid))]
+            rows = _rows(batch[OBJECT_DYNAMICS_KEY], len(valid))  # B x 6: v (m/s), w (rad/s); NaN = unknown
         elif self.cfg.mixer in ("daim", "switch"):
             raise KeyError(f"the {self.cfg.mixer!r} mixer needs the object's velocity under {OBJECT_DYNAMICS_KEY!r} "
-                           "(operator_wrapper adds it; dynamics_source='estimate' when the state is not privileged)")
+                           "(operator_env.OperatorWrapper adds it; operator_dynamics='estimate' when the state is "
+                           "not privileged)")
         else:
-            speeds = [(0.0, 0.0)] * len(valid)
-        cfg = self.cfg
-        u = [v * (cfg.beta_v / cfg.v0) + w * (cfg.beta_w / cfg.w0) for v, w in speeds]  # Eq. 14
-        a_max = [_sigmoid(cfg.u0 - x) for x in u]                                     # Eq. 13
-        return MixContext(x_ref=x_ref, valid=valid, a_max=a_max, u=u)
+            rows = [(0.0,) * 6] * len(valid)
+        gains = [dynamics_gains(row, self.cfg) for row in rows]  # (u, alpha_max): Eqs. 14, 13
+        return MixContext(x_ref=x_ref, valid=valid, a_max=[g[1] for g in gains], u=[g[0] for g in gains])
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict, noise: Tensor | None = None, **kwargs) -> Tensor:
@@ -328,13 +314,6 @@ class DAIMHandle:
 def _rows(x, n_rows: int) -> list[list[float]]:
     """A batch entry (tensor on any device, array or list) as n_rows Python lists (the trailing dims flattened)."""
     return torch.as_tensor(x).reshape(n_rows, -1).tolist()
-
-
-def _sigmoid(x: float) -> float:
-    """sigmoid(x), 0 for NaN (unknown dynamics: the policy alone), no overflow."""
-    if math.isnan(x):
-        return 0.0
-    return 1.0 / (1.0 + math.exp(min(-x, 700.0)))
 
 
 def _reference(batch: dict) -> tuple[Tensor, list[bool]]:
@@ -376,17 +355,6 @@ def attach_daim(policy, cfg: DAIMConfig | None = None, action_normalizer: Callab
     handle = DAIMHandle(policy, cfg, action_normalizer)
     policy._daim_handle = handle
     return handle
-
-
-def expected_final_alpha(lin_speed: float, ang_speed: float, cfg: DAIMConfig) -> float:
-    """alpha(K) for one object state: what weight the executed action gives the reference (for logs/docs)."""
-    if cfg.mixer == "teleop":
-        return 1.0
-    if cfg.mixer in ("none", "forward_diffuse"):
-        return 0.0
-    if cfg.mixer == "switch":
-        return float(dynamic_factor(lin_speed, ang_speed, cfg) < cfg.switch_u)
-    return float(alpha_max(lin_speed, ang_speed, cfg)) * (1.0 - math.cos(math.pi / 2.0))
 
 
 register_denoise_hook("daim", attach_daim)

@@ -23,7 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .schedule import DAIMConfig
+from ..core import episode
+from ..core.daim_config import DAIMConfig
+from ..policies.runtime import LoadedPolicy, LookaheadPlan, load_policy, plan_ahead, policy_step, start_episode
 
 _log = logging.getLogger(__name__)
 
@@ -48,8 +50,8 @@ class EvalTeleopConfig:
     beta_v_sweep: list[float] = field(default_factory=list)  # e.g. [1, 10, 20] (paper)
     beta_w_sweep: list[float] = field(default_factory=list)  # e.g. [0.05, 0.1, 0.15]
     # actions executed per chunk: 1 = re-plan every tick (the policy and the glove reference are both
-    # fresh at every step); None = the checkpoint's (8). With 8, Tele-Catch(DP-U3R) fell from 69% to
-    # 31% on the novice table (BENCHMARKS.md, session 2).
+    # fresh at every step); None = the checkpoint's (8). With 8, Tele-Catch(DP-U3R) fell from 69 to
+    # 31 percent on the novice table (BENCHMARKS.md, session 2).
     n_action_steps: int | None = 1
     # 1 = the live loop's pipelined schedule (``LookaheadPlan``): the chunk planned on tick t's
     # observation drives tick t + 1 (re-planning every tick). 0 = plan and act on the same observation.
@@ -67,99 +69,6 @@ def resolve_objects(objects: list[str]) -> list[str]:
     for name in objects:
         out += list({"train": TRAIN_OBJECTS, "unseen": UNSEEN_OBJECTS}.get(name, [name]))
     return out
-
-
-# ---- policies --------------------------------------------------------------------------------------
-
-@dataclass
-class LoadedPolicy:
-    name: str
-    policy: object
-    preprocessor: object
-    postprocessor: object
-    needs_point_cloud: bool
-
-
-def load_policy(name: str, path: str, device: str = "cpu", n_action_steps: int | None = None) -> LoadedPolicy:
-    import lerobot_telecatch.plugins  # noqa: F401  (registers dp3 / dp_u3r)
-    from lerobot.configs.policies import PreTrainedConfig
-    from lerobot.policies.factory import get_policy_class, make_pre_post_processors
-
-    cfg = PreTrainedConfig.from_pretrained(path)
-    cfg.device = device
-    if n_action_steps is not None:
-        cfg.n_action_steps = n_action_steps
-    policy = get_policy_class(cfg.type).from_pretrained(path, config=cfg)
-    policy.eval()
-    pre, post = make_pre_post_processors(cfg, pretrained_path=path,
-                                         preprocessor_overrides={"device_processor": {"device": device}})
-    return LoadedPolicy(name, policy, pre, post, "observation.point_cloud" in cfg.input_features)
-
-
-def _policy_batch(lp: LoadedPolicy, obs: dict) -> dict:
-    from lerobot.envs.utils import preprocess_observation
-
-    return lp.preprocessor(preprocess_observation({k: np.asarray(v)[None] for k, v in obs.items()}))
-
-
-def policy_step(lp: LoadedPolicy, obs: dict) -> np.ndarray:
-    """One env observation (unbatched) -> one env action, through LeRobot's processors."""
-    import torch
-
-    with torch.no_grad():
-        action = lp.policy.select_action(_policy_batch(lp, obs))
-    action = lp.postprocessor(action)
-    return np.asarray(action.detach().cpu().numpy()[0], dtype=np.float64)
-
-
-def plan_ahead(lp: LoadedPolicy, obs: dict, n: int) -> np.ndarray:
-    """Plan a fresh chunk on ``obs`` and return its first ``n`` actions (for this tick and the n - 1 after
-    it), in env units: (n, A).
-
-    The policy must keep >= n actions per chunk (``n_action_steps >= n``); the rest of the chunk is
-    dropped, so every call re-plans. This is what a pipelined controller needs: the chunk planned on
-    the observation of tick t is executed from tick t + 1, at its own time index (see ``LookaheadPlan``).
-    """
-    import torch
-
-    from lerobot.utils.constants import ACTION
-
-    if lp.policy.config.n_action_steps < n:
-        raise ValueError(f"plan_ahead(n={n}) needs n_action_steps >= {n}, the policy keeps "
-                         f"{lp.policy.config.n_action_steps}: load it with n_action_steps={n}")
-    queue = lp.policy._queues[ACTION]
-    queue.clear()  # re-plan on this observation whatever is left of the last chunk
-    with torch.no_grad():
-        first = lp.policy.select_action(_policy_batch(lp, obs))  # (1, A) normalised
-        rest = [queue.popleft() for _ in range(n - 1)]           # (1, A) each: ticks t + 1 ...
-    queue.clear()
-    actions = lp.postprocessor(torch.cat([first, *rest]))        # (n, A) env units
-    return np.asarray(actions.detach().cpu().numpy(), dtype=np.float64)
-
-
-class LookaheadPlan:
-    """The action schedule of a controller whose inference runs one tick behind the simulation.
-
-    At tick t the plan on obs_t is computed *while* the sim executes tick t's action, so that action
-    comes from the plan on obs_{t-1}, taken at its index for tick t (the chunk's second action): the
-    observation-to-action delay is one control period and the action is the one planned for that time.
-    Tick 0 has no earlier plan; it executes the first action of the plan on obs_0, made before the clock
-    starts. ``eval-teleop --policy_delay_ticks=1`` runs this schedule synchronously (reproducible tables);
-    ``telecatch teleop --async_inference`` runs it with the policy in another process (real time). Both
-    call the policy on obs_0, obs_1, ... in the same order, so with the same seeds they give the same actions.
-    """
-
-    def __init__(self):
-        self.upcoming: np.ndarray | None = None
-
-    def reset(self) -> None:
-        self.upcoming = None
-
-    def action(self, planned_now: np.ndarray, planned_next: np.ndarray) -> np.ndarray:
-        """Given the plan on this tick's observation, the action to execute at this tick."""
-        act = planned_now if self.upcoming is None else self.upcoming
-        self.upcoming = planned_next
-        return act
 
 
 # ---- episodes ----------------------------------------------------------------------------------------
@@ -194,7 +103,7 @@ def build_methods(cfg: EvalTeleopConfig) -> list[Method]:
 
 
 def make_env(cfg: EvalTeleopConfig, obj: str, drives: bool, point_cloud: bool, render: bool = False):
-    from lerobot_env_telecatch.operator_wrapper import make_teleop_env
+    from .operator_env import make_teleop_env
 
     return make_teleop_env(operator=cfg.operator, operator_seed=cfg.operator_seed, operator_drives=drives,
                            hand=cfg.hand, object=obj, launch_mode=cfg.launch_mode,
@@ -217,44 +126,48 @@ def baseline_policy(key: str, env):
     raise ValueError(f"unknown baseline {key!r}; expected one of {sorted(BASELINE_LABELS)}")
 
 
+def driver(env, seed: int, lp: LoadedPolicy | None, baseline=None, delay_ticks: int = 0):
+    """The episode loop's ``(act, on_reset)`` for one method: the policy ``lp`` (re-seeded at the reset;
+    ``delay_ticks=1``: its actions follow ``LookaheadPlan``), else ``baseline(env, obs, step)``, else the
+    zero action, which the env's operator replaces by its reference (``operator_drives``)."""
+    if lp is not None:
+        if delay_ticks:
+            lookahead = LookaheadPlan()
+            act = lambda obs, step: lookahead.action(*plan_ahead(lp, obs, 2))  # (this tick's, the next's)
+        else:
+            act = lambda obs, step: policy_step(lp, obs)
+        return act, lambda obs: start_episode(lp, seed)
+    if baseline is not None:
+        return (lambda obs, step: baseline(env.unwrapped, obs, step)), None
+    n_actions = env.unwrapped.n_actions
+    return (lambda obs, step: np.zeros(n_actions)), None
+
+
+def alpha_trace(lp: LoadedPolicy | None, alphas: list[float]):
+    """An ``on_step`` hook appending the DAIM weight of each step's last chunk (None: no mixer attached)."""
+    handle = getattr(lp.policy, "_daim_handle", None) if lp is not None else None
+    if handle is None:
+        return None
+
+    def on_step(*_):
+        if handle.last_alpha is not None:
+            alphas.append(float(handle.last_alpha[0]))
+
+    return on_step
+
+
 def run_episode(env, seed: int, lp: LoadedPolicy | None, baseline=None, record: bool = False,
                 delay_ticks: int = 0) -> dict:
-    """One seeded episode. Driver: ``lp`` (policy, with whatever mixer is attached), else ``baseline``
-    (``policy(env, obs, step)``), else the env's operator (``operator_drives``; the zero action is
-    replaced by the operator's reference). ``record``: the rendered frames under ``frames``.
+    """One seeded episode (``driver`` says who acts). ``record``: the rendered frames under ``frames``.
     ``delay_ticks=1``: the policy's actions follow ``LookaheadPlan`` (the live loop's async schedule)."""
-    import torch
-
     if delay_ticks not in (0, 1):
         raise ValueError(f"delay_ticks must be 0 or 1, got {delay_ticks!r}")
-    obs, _ = env.reset(seed=seed)
-    if lp is not None:
-        lp.policy.reset()
-        torch.manual_seed(seed)  # the diffusion prior noise: the same episode gives the same actions in any run
-    lookahead = LookaheadPlan() if delay_ticks else None
-    alphas, info, done, step = [], {}, False, 0
-    frames = [env.render()] if record else []
-    while not done:
-        if lp is not None and lookahead is not None:
-            action = lookahead.action(*plan_ahead(lp, obs, 2))  # (this tick's, the next's)
-        elif lp is not None:
-            action = policy_step(lp, obs)
-        elif baseline is not None:
-            action = baseline(env.unwrapped, obs, step)
-        else:
-            action = np.zeros(env.unwrapped.n_actions)
-        obs, _, terminated, truncated, info = env.step(action)
-        step += 1
-        handle = getattr(lp.policy, "_daim_handle", None) if lp is not None else None
-        if handle is not None and handle.last_alpha is not None:
-            alphas.append(float(handle.last_alpha[0]))
-        if record:
-            frames.append(env.render())
-        done = terminated or truncated
-    out = {"success": bool(info.get("is_success", False)), "dropped": bool(info.get("dropped", False)),
-           "mean_alpha": float(np.mean(alphas)) if alphas else None}
+    act, on_reset = driver(env, seed, lp, baseline, delay_ticks)
+    alphas: list[float] = []
+    ep = episode.run_episode(env, seed, act, on_reset=on_reset, on_step=alpha_trace(lp, alphas), record=record)
+    out = {"success": ep.success, "dropped": ep.dropped, "mean_alpha": float(np.mean(alphas)) if alphas else None}
     if record:
-        out["frames"] = frames
+        out["frames"] = ep.frames
     return out
 
 
@@ -269,7 +182,7 @@ def evaluate(cfg: EvalTeleopConfig) -> dict:
     if cfg.policy_delay_ticks not in (0, 1):
         raise ValueError(f"policy_delay_ticks must be 0 or 1, got {cfg.policy_delay_ticks!r}")
     n_action_steps = 2 if cfg.policy_delay_ticks else cfg.n_action_steps  # the delayed schedule re-plans every tick
-    loaded = {n: load_policy(n, p, cfg.device, n_action_steps) for n, p in cfg.policies.items()}
+    loaded = {n: load_policy(p, cfg.device, n_action_steps, name=n) for n, p in cfg.policies.items()}
     results: dict = {"config": {k: v for k, v in vars(cfg).items()}, "methods": {}}
     methods = build_methods(cfg)
     bar = tqdm(total=len(methods) * len(objects) * cfg.trials, desc="eval-teleop", disable=not cfg.progress)
@@ -354,4 +267,4 @@ def run(cfg: EvalTeleopConfig) -> int:
     return 0
 
 
-__all__ = ["EvalTeleopConfig", "evaluate", "run", "load_policy", "policy_step", "markdown_table"]
+__all__ = ["EvalTeleopConfig", "evaluate", "run", "run_episode", "markdown_table"]

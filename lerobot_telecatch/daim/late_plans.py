@@ -3,7 +3,7 @@
 The pipelined live loop (``live._PipelinedController``) plans on the observation of tick s in another
 process while the sim runs; a plan holds the chunk's first ``n`` actions, for ticks s, s + 1, ...,
 s + n - 1. On time, the plan on obs_{t-1} is there at tick t and tick t executes its action for t (index
-1: ``eval_teleop.LookaheadPlan``'s schedule). When the plan is late (the worker's chunk took longer than
+1: ``policies.runtime.LookaheadPlan``'s schedule). When the plan is late (the worker's chunk took longer than
 a tick), the loop does not stall the control tick: it executes the newest plan it has at that plan's
 index for this tick (2, 3, ...), like a robot executing queued actions while inference runs, and counts
 the tick as late. Only when the newest plan has no action left for this tick does the loop wait for the

@@ -26,8 +26,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.daim_config import DAIMConfig
+from ..core.episode import run_episode
+from ..core.keys import TELEOP_ACTION, TELEOP_VALID
+from ..policies.runtime import policy_step, start_episode
 from .late_plans import LatePlanSchedule
-from .schedule import DAIMConfig
 
 _log = logging.getLogger(__name__)
 
@@ -60,6 +63,7 @@ class TeleopConfig:
     viewer: bool = False             # mujoco.viewer passive window (needs a display)
     record_repo_id: str | None = None  # e.g. "local/telecatch_shared_autonomy": write a LeRobotDataset
     record_root: str | None = None
+    record_point_cloud: bool = False   # also record the cloud (the training schema; rendering it costs the tick)
     out: str = "outputs/teleop"
 
     def __post_init__(self) -> None:
@@ -69,19 +73,6 @@ class TeleopConfig:
             raise ValueError(f"plan_wait_ms={self.plan_wait_ms}: expected a wait in milliseconds >= 0")
         if not self.fps > 0:
             raise ValueError(f"fps={self.fps}: expected a control rate > 0 (Hz)")
-
-
-def dataset_features(env) -> dict:
-    base = env.unwrapped
-    n_act, n_state = base.n_actions, len(base.state_names)
-    return {
-        "observation.state": {"dtype": "float32", "shape": (n_state,), "names": base.state_names},
-        "observation.environment_state": {"dtype": "float32", "shape": (31,), "names": None},
-        "action": {"dtype": "float32", "shape": (n_act,), "names": base.action_names},
-        "teleop.action": {"dtype": "float32", "shape": (n_act,), "names": base.action_names},
-        "teleop.valid": {"dtype": "float32", "shape": (1,), "names": None},
-        "daim.alpha": {"dtype": "float32", "shape": (1,), "names": None},
-    }
 
 
 class DeadlineClock:
@@ -140,23 +131,18 @@ class _InProcessController:
     def __init__(self, cfg: TeleopConfig):
         import torch
 
+        from ..policies.runtime import load_policy
         from .denoise_hook import attach_daim
-        from .eval_teleop import load_policy
 
         torch.set_num_threads(cfg.torch_threads)
-        self.lp = load_policy("policy", cfg.policy_path, n_action_steps=cfg.n_action_steps)
+        self.lp = load_policy(cfg.policy_path, n_action_steps=cfg.n_action_steps)
         self.handle = attach_daim(self.lp.policy, _daim_config(cfg), preprocessor=self.lp.preprocessor)
         self.needs_point_cloud = self.lp.needs_point_cloud
 
     def start_episode(self, seed: int, obs: dict) -> None:
-        import torch
-
-        self.lp.policy.reset()
-        torch.manual_seed(seed)
+        start_episode(self.lp, seed)
 
     def act(self, obs: dict) -> tuple[np.ndarray, float]:
-        from .eval_teleop import policy_step
-
         action = policy_step(self.lp, obs)
         alpha = self.handle.last_alpha
         return action, (float(alpha[0]) if alpha is not None else 0.0)
@@ -265,90 +251,127 @@ def _daim_config(cfg: TeleopConfig) -> DAIMConfig:
     return DAIMConfig(mixer=cfg.mixer, beta_v=cfg.beta_v, beta_w=cfg.beta_w)
 
 
+class LiveTicks:
+    """The live loop's hooks for the one episode loop (``core.episode.run_episode``): ``act`` paces the tick
+    (``DeadlineClock.wait``) and asks the controller (or, without one, executes the reference); ``on_step``
+    records the frame, logs it and syncs the viewer."""
+
+    def __init__(self, controller, clock: DeadlineClock, log, recorder=None, viewer=None):
+        self.controller, self.clock, self.log, self.recorder, self.viewer = controller, clock, log, recorder, viewer
+        self.episode = self.seed = self.t = 0
+        self.ref, self.valid, self.alpha, self.executed = None, 0.0, 0.0, None
+
+    def start(self, episode: int, seed: int) -> None:
+        self.episode, self.seed = episode, seed
+
+    def on_reset(self, obs: dict) -> None:
+        if self.controller is not None:
+            self.controller.start_episode(self.seed, obs)
+        self.clock.restart()
+
+    def act(self, obs: dict, step: int) -> np.ndarray:
+        self.clock.wait()
+        self.t = step
+        self.ref, self.valid = obs[TELEOP_ACTION].copy(), float(obs[TELEOP_VALID][0])
+        if self.controller is None:
+            action, self.alpha = self.ref, 1.0
+        else:
+            action, self.alpha = self.controller.act(obs)
+        self.executed = self.ref if (self.controller is None and self.valid) else np.asarray(action, np.float32)
+        return action
+
+    def on_step(self, obs: dict, action, reward: float, terminated: bool, truncated: bool, info: dict) -> None:
+        if self.recorder is not None:
+            self.recorder.add(obs, self.executed, reward, info.get("is_success", False), terminated or truncated,
+                              self.ref, self.valid, self.alpha)
+        plan_index = self.controller.plan_index() if self.controller else None
+        self.log.write(json.dumps({"episode": self.episode, "t": self.t, "x_ref": np.round(self.ref, 4).tolist(),
+                                   "action": np.round(self.executed, 4).tolist(), "alpha": self.alpha,
+                                   "teleop_valid": self.valid, "plan_index": plan_index}) + "\n")
+        if self.viewer is not None:
+            self.viewer.sync()
+
+
+def _episode(ticks: LiveTicks, env, episode: int, seed: int) -> dict:
+    """One live episode through the shared loop; its summary row."""
+    clock, controller = ticks.clock, ticks.controller
+    missed_before, late_before = clock.missed, _late_plan_ticks(controller)
+    ticks.start(episode, seed)
+    ep = run_episode(env, seed, ticks.act, on_reset=ticks.on_reset, on_step=ticks.on_step)
+    if controller is not None:
+        controller.end_episode()
+    if ticks.recorder is not None:
+        ticks.recorder.save_episode()
+    return {"seed": seed, "success": bool(ep.info.get("is_success")), "steps": ep.steps,
+            "missed_deadlines": clock.missed - missed_before,
+            "late_plan_ticks": _late_plan_ticks(controller) - late_before}
+
+
+def _make_env(cfg: TeleopConfig, controller):
+    from .operator_env import make_teleop_env
+
+    cloud = bool(controller and controller.needs_point_cloud) or bool(cfg.record_repo_id and cfg.record_point_cloud)
+    return make_teleop_env(operator=cfg.operator, operator_seed=cfg.operator_seed, operator_drives=controller is None,
+                           hand=cfg.hand, object=cfg.object, launch_mode=cfg.launch_mode,
+                           episode_steps=cfg.episode_length, point_cloud=cloud, render_mode=None)
+
+
+def _recorder(cfg: TeleopConfig, env):
+    if not cfg.record_repo_id:
+        return None
+    from .sa_recorder import SharedAutonomyRecorder
+
+    return SharedAutonomyRecorder(env, cfg.record_repo_id, cfg.record_root, cfg.fps, f"telecatch_{cfg.hand}")
+
+
+def _viewer(cfg: TeleopConfig, env):
+    if not cfg.viewer:
+        return None
+    import mujoco.viewer
+
+    return mujoco.viewer.launch_passive(env.unwrapped.model, env.unwrapped.data)
+
+
+def _summary(cfg: TeleopConfig, controller, clock: DeadlineClock, episodes: list[dict]) -> dict:
+    summary = {"episodes": episodes, "fps": cfg.fps, "async_inference": bool(controller and cfg.async_inference),
+               "ticks": clock.ticks, "deadlines": clock.deadlines, "missed_deadlines": clock.missed,
+               "missed_fraction": clock.missed_fraction, "tick_work_ms": clock.work_ms(), **_counts(controller)}
+    if "late_plan_ticks" in summary:
+        summary["late_plan_fraction"] = summary["late_plan_ticks"] / max(clock.ticks, 1)
+    return summary
+
+
 def run(cfg: TeleopConfig) -> int:
     logging.basicConfig(level=logging.INFO)
-    from lerobot_env_telecatch.operator_wrapper import make_teleop_env
+    from .policy_worker import real_time_section
 
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     controller = None
     if cfg.policy_path:
         controller = (_PipelinedController if cfg.async_inference else _InProcessController)(cfg)
-    env = make_teleop_env(operator=cfg.operator, operator_seed=cfg.operator_seed, operator_drives=controller is None,
-                          hand=cfg.hand, object=cfg.object, launch_mode=cfg.launch_mode,
-                          episode_steps=cfg.episode_length,
-                          point_cloud=bool(controller and controller.needs_point_cloud), render_mode=None)
-    dataset = None
-    if cfg.record_repo_id:
-        from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
-        dataset = LeRobotDataset.create(cfg.record_repo_id, fps=int(cfg.fps), features=dataset_features(env),
-                                        root=cfg.record_root, robot_type=f"telecatch_{cfg.hand}", use_videos=False)
-    viewer = None
-    if cfg.viewer:
-        import mujoco.viewer
-
-        viewer = mujoco.viewer.launch_passive(env.unwrapped.model, env.unwrapped.data)
-    from .policy_worker import real_time_section
-
+    env = _make_env(cfg, controller)
     clock = DeadlineClock(cfg.fps, cfg.realtime)
-    log = (out / "frames.jsonl").open("w")
-    summary = {"episodes": [], "fps": cfg.fps, "async_inference": bool(controller and cfg.async_inference)}
+    ticks = LiveTicks(controller, clock, (out / "frames.jsonl").open("w"), _recorder(cfg, env), _viewer(cfg, env))
+    episodes = []
     try:
         with real_time_section(getattr(controller, "loop_cores", None)):
             for ep in range(cfg.episodes):
-                seed = cfg.seed + ep
-                obs, _ = env.reset(seed=seed)
-                if controller is not None:
-                    controller.start_episode(seed, obs)
-                clock.restart()
-                missed_before = clock.missed
-                late_before = _late_plan_ticks(controller)
-                done, t, info = False, 0, {}
-                while not done:
-                    clock.wait()
-                    ref, valid = obs["teleop_action"].copy(), float(obs["teleop_valid"][0])
-                    if controller is None:
-                        action, alpha = ref, 1.0
-                    else:
-                        action, alpha = controller.act(obs)
-                    executed = ref if (controller is None and valid) else np.asarray(action, np.float32)
-                    if dataset is not None:
-                        dataset.add_frame({"observation.state": obs["agent_pos"],
-                                           "observation.environment_state": obs["environment_state"],
-                                           "action": executed.astype(np.float32), "teleop.action": ref,
-                                           "teleop.valid": np.array([valid], np.float32),
-                                           "daim.alpha": np.array([alpha], np.float32),
-                                           "task": env.unwrapped.task_description})
-                    obs, _, terminated, truncated, info = env.step(action)
-                    log.write(json.dumps({"episode": ep, "t": t, "x_ref": np.round(ref, 4).tolist(),
-                                          "action": np.round(executed, 4).tolist(), "alpha": alpha,
-                                          "teleop_valid": valid,
-                                          "plan_index": controller.plan_index() if controller else None}) + "\n")
-                    if viewer is not None:
-                        viewer.sync()
-                    t += 1
-                    done = terminated or truncated
-                if controller is not None:
-                    controller.end_episode()
-                summary["episodes"].append({"seed": seed, "success": bool(info.get("is_success")), "steps": t,
-                                            "missed_deadlines": clock.missed - missed_before,
-                                            "late_plan_ticks": _late_plan_ticks(controller) - late_before})
-                if dataset is not None:
-                    dataset.save_episode()
+                episodes.append(_episode(ticks, env, ep, cfg.seed + ep))
     finally:
-        log.close()
-        if dataset is not None:
-            dataset.finalize()
-        if viewer is not None:
-            viewer.close()
-        env.close()
-        if controller is not None:
-            controller.close()
-    summary.update(ticks=clock.ticks, deadlines=clock.deadlines, missed_deadlines=clock.missed,
-                   missed_fraction=clock.missed_fraction, tick_work_ms=clock.work_ms(), **_counts(controller))
-    if "late_plan_ticks" in summary:
-        summary["late_plan_fraction"] = summary["late_plan_ticks"] / max(clock.ticks, 1)
+        _close(ticks, env, controller)
+    summary = _summary(cfg, controller, clock, episodes)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     print(json.dumps(summary))
     return 0
+
+
+def _close(ticks: LiveTicks, env, controller) -> None:
+    ticks.log.close()
+    if ticks.recorder is not None:
+        ticks.recorder.finalize()
+    if ticks.viewer is not None:
+        ticks.viewer.close()
+    env.close()
+    if controller is not None:
+        controller.close()

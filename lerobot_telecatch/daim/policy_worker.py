@@ -3,7 +3,7 @@
 One chunk of DP-U3R is ~9-14 ms on one core of this CPU, the sim + 1300-point cloud + operator another
 ~3-4 ms: together more than a 16.7 ms tick. With the policy in a second process the two run on two
 cores at once: while the sim executes tick t's action, the worker plans on tick t's observation, and
-that plan drives tick t + 1 (``eval_teleop.LookaheadPlan``). A process, not a thread: a batch-1 forward
+that plan drives tick t + 1 (``policies.runtime.LookaheadPlan``). A process, not a thread: a batch-1 forward
 is mostly Python dispatch, which a thread would serialise with the sim loop on the GIL.
 
     worker = PolicyWorker(policy_path, DAIMConfig(mixer="daim"), n_ahead=4)
@@ -28,7 +28,7 @@ import traceback
 
 import numpy as np
 
-from .schedule import DAIMConfig
+from ..core.daim_config import DAIMConfig
 
 
 class PolicyWorkerError(RuntimeError):
@@ -70,10 +70,10 @@ def _serve(conn, policy_path: str, daim_fields: dict, device: str, torch_threads
         import torch
 
         torch.set_num_threads(torch_threads)
+        from ..policies.runtime import load_policy, plan_ahead, start_episode
         from .denoise_hook import attach_daim
-        from .eval_teleop import load_policy, plan_ahead
 
-        lp = load_policy("policy", policy_path, device, n_action_steps=n_ahead)
+        lp = load_policy(policy_path, device, n_action_steps=n_ahead)
         handle = attach_daim(lp.policy, DAIMConfig(**daim_fields), preprocessor=lp.preprocessor)
         settle_for_real_time(cores)
         conn.send(("ok", PolicyInfo(lp.needs_point_cloud, lp.policy.config.n_action_steps)))
@@ -90,8 +90,7 @@ def _serve(conn, policy_path: str, daim_fields: dict, device: str, torch_threads
                 conn.send(("ok", None))
                 return
             if msg[0] == "reset":
-                lp.policy.reset()
-                torch.manual_seed(int(msg[1]))
+                start_episode(lp, int(msg[1]))
                 conn.send(("ok", None))
             elif msg[0] == "plan":
                 start = time.perf_counter()

@@ -1,45 +1,69 @@
-"""DAIM's integration weight (paper Eqs. 11-14), as pure functions of numbers or numpy arrays.
+"""DAIM's integration weight (paper Eqs. 11-14) and the baselines' weights: the functions the denoising hook
+(``denoise_hook.py``) runs, and the ones the tests check against hand-computed values.
+
+Everything but ``mix`` works on plain Python floats: the hook evaluates them once per action chunk, inside
+the sampling loop, where each torch/numpy operator costs 10-60 us (see ``DAIMHandle.build_context``);
+these cost well under a microsecond each.
 
 Direction of k (read this before touching the mixer): ``k`` counts the denoising steps *performed so
 far*, from ``k = 1`` (the first step, applied to pure noise: the noisiest sample) to ``k = K`` (the
 last step, which yields the executed action). Eq. 12 makes ``alpha(k)`` grow with ``k``: teleoperation
 has the least influence at the first, noisiest step and the most (``alpha_max``) at the final one.
 Diffusion schedulers count their own timestep ``t`` the other way (``t`` = T-1 ... 0); the hook
-(``denoise_hook.py``) converts by counting calls to ``scheduler.step``, never by reading ``t``.
+converts by counting calls to ``scheduler.step``, never by reading ``t``.
 
 Equations (the paper's numbering):
   Eq. 11  x~_k = x^_k + alpha(k) (x_ref - x^_k)
   Eq. 12  alpha(k) = alpha_max (1 - cos(pi k / (2K)))
   Eq. 13  alpha_max = sigmoid(u0 - u)
   Eq. 14  u = beta_v ||v|| / v0 + beta_w ||w|| / w0
+
+Unknown dynamics (NaN velocities, e.g. the finite-difference estimate before its second observation) give
+u = NaN, alpha_max = 0 and no switch: the policy alone.
 """
 from __future__ import annotations
 
+import functools
 import math
+from typing import Sequence
 
-import numpy as np
+import torch
 
 from ..core.daim_config import MIXERS, DAIMConfig  # noqa: F401  (re-exported: daim.MIXERS, daim.DAIMConfig)
 
 
-def sigmoid(x):
-    return 1.0 / (1.0 + np.exp(-np.asarray(x, dtype=np.float64)))
+def sigmoid(x: float) -> float:
+    """sigmoid(x) without overflow; 0 for NaN (unknown dynamics: the policy alone)."""
+    if math.isnan(x):
+        return 0.0
+    return 1.0 / (1.0 + math.exp(min(-x, 700.0)))
 
 
-def dynamic_factor(lin_speed, ang_speed, cfg: DAIMConfig):
+def dynamic_factor(lin_speed: float, ang_speed: float, cfg: DAIMConfig) -> float:
     """Eq. 14: u = beta_v |v| / v0 + beta_w |w| / w0 (speeds are norms: m/s and rad/s)."""
-    return cfg.beta_v * np.asarray(lin_speed, dtype=np.float64) / cfg.v0 \
-        + cfg.beta_w * np.asarray(ang_speed, dtype=np.float64) / cfg.w0
+    return lin_speed * (cfg.beta_v / cfg.v0) + ang_speed * (cfg.beta_w / cfg.w0)
 
 
-def alpha_max(lin_speed, ang_speed, cfg: DAIMConfig):
-    """Eq. 13: alpha_max = sigmoid(u0 - u). An object at rest gives sigmoid(u0) = sigmoid(1) ~ 0.731."""
-    return sigmoid(cfg.u0 - dynamic_factor(lin_speed, ang_speed, cfg))
+def alpha_max_of_u(u: float, cfg: DAIMConfig) -> float:
+    """Eq. 13: alpha_max = sigmoid(u0 - u)."""
+    return sigmoid(cfg.u0 - u)
 
 
-def alpha_from_velocity(lin_vel, ang_vel, cfg: DAIMConfig):
-    """alpha_max from velocity vectors (..., 3) each: the norms feed Eq. 14."""
-    return alpha_max(np.linalg.norm(lin_vel, axis=-1), np.linalg.norm(ang_vel, axis=-1), cfg)
+def alpha_max(lin_speed: float, ang_speed: float, cfg: DAIMConfig) -> float:
+    """Eqs. 13-14 from the two speeds. An object at rest gives sigmoid(u0) = sigmoid(1) ~ 0.731."""
+    return alpha_max_of_u(dynamic_factor(lin_speed, ang_speed, cfg), cfg)
+
+
+def dynamics_gains(dynamics: Sequence[float], cfg: DAIMConfig) -> tuple[float, float]:
+    """(u, alpha_max) of one object-dynamics row: its last six values are the linear (m/s) and the angular
+    (rad/s) velocity, as in the wrapper's ``object_dynamics`` (6,)."""
+    u = dynamic_factor(math.hypot(*dynamics[-6:-3]), math.hypot(*dynamics[-3:]), cfg)
+    return u, alpha_max_of_u(u, cfg)
+
+
+def alpha_from_velocity(lin_vel: Sequence[float], ang_vel: Sequence[float], cfg: DAIMConfig) -> float:
+    """alpha_max from the velocity vectors (3,) each: their norms feed Eq. 14."""
+    return dynamics_gains([*lin_vel, *ang_vel], cfg)[1]
 
 
 def cosine_ramp(k: int, n_steps: int) -> float:
@@ -49,32 +73,62 @@ def cosine_ramp(k: int, n_steps: int) -> float:
     return 1.0 - math.cos(math.pi * k / (2.0 * n_steps))
 
 
-def alpha_k(k: int, n_steps: int, a_max):
-    """Eq. 12: alpha(k) = alpha_max (1 - cos(pi k / (2K))), k = 1 (first, noisiest step) .. K (last)."""
-    return np.asarray(a_max, dtype=np.float64) * cosine_ramp(k, n_steps)
+@functools.lru_cache(maxsize=64)
+def cosine_ramps(n_steps: int) -> tuple[float, ...]:
+    """``cosine_ramp(k, K)`` for k = 1..K (cached: the hook needs them for every chunk)."""
+    return tuple(cosine_ramp(k, n_steps) for k in range(1, n_steps + 1))
 
 
-def switch_alpha(k: int, n_steps: int, u, cfg: DAIMConfig):
-    """Hard-threshold baseline: 1 where the object is slow (u < switch_u) and k/K > switch_step_fraction."""
-    late = (k / n_steps) > cfg.switch_step_fraction
-    return np.where(np.asarray(u) < cfg.switch_u, 1.0, 0.0) * float(late)
+def alpha_schedule(n_steps: int, a_max: float) -> list[float]:
+    """Eq. 12 for k = 1..K: alpha(k) = alpha_max (1 - cos(pi k / (2K))), smallest at the first (noisiest) step."""
+    return [a_max * ramp for ramp in cosine_ramps(n_steps)]
 
 
-def step_weight(k: int, n_steps: int, lin_speed, ang_speed, cfg: DAIMConfig):
-    """The weight the selected mixer gives the reference after denoising step k (1..K).
+def alpha_k(k: int, n_steps: int, a_max: float) -> float:
+    """Eq. 12 at one step k = 1 (first, noisiest) .. K (last)."""
+    if not 1 <= k <= n_steps:
+        raise ValueError(f"need 1 <= k <= K; got k={k}, K={n_steps}")
+    return alpha_schedule(n_steps, a_max)[k - 1]
 
-    ``forward_diffuse`` blends nothing inside the loop (its reference enters as the start sample).
-    """
-    if cfg.mixer == "none" or cfg.mixer == "forward_diffuse":
-        return np.zeros_like(np.asarray(lin_speed, dtype=np.float64))
+
+def switch_schedule(n_steps: int, u: float, cfg: DAIMConfig) -> list[float]:
+    """Hard-threshold baseline for k = 1..K: 1 where the object is slow (u < switch_u; NaN is not) and
+    k/K > switch_step_fraction, else 0."""
+    slow = u < cfg.switch_u
+    return [1.0 if slow and k / n_steps > cfg.switch_step_fraction else 0.0 for k in range(1, n_steps + 1)]
+
+
+def switch_alpha(k: int, n_steps: int, u: float, cfg: DAIMConfig) -> float:
+    """``switch_schedule`` at one step k (1..K)."""
+    if not 1 <= k <= n_steps:
+        raise ValueError(f"need 1 <= k <= K; got k={k}, K={n_steps}")
+    return switch_schedule(n_steps, u, cfg)[k - 1]
+
+
+def mixer_weights(cfg: DAIMConfig, n_steps: int, valid: Sequence[bool], u: Sequence[float],
+                  a_max: Sequence[float]) -> list[list[float]]:
+    """B x K: the weight ``cfg.mixer`` gives each element's reference after denoising steps k = 1..K (0 where
+    ``valid`` is False). ``u`` / ``a_max``: each element's Eq. 14 / Eq. 13 values (``dynamics_gains``).
+    ``forward_diffuse`` blends nothing inside the loop (its reference enters as a diffused sample)."""
+    if cfg.mixer in ("none", "forward_diffuse"):
+        return [[0.0] * n_steps for _ in valid]
     if cfg.mixer == "teleop":
-        return np.ones_like(np.asarray(lin_speed, dtype=np.float64))
+        return [[float(v)] * n_steps for v in valid]
     if cfg.mixer == "switch":
-        return switch_alpha(k, n_steps, dynamic_factor(lin_speed, ang_speed, cfg), cfg)
-    return alpha_k(k, n_steps, alpha_max(lin_speed, ang_speed, cfg))
+        return [switch_schedule(n_steps, x, cfg) if v else [0.0] * n_steps for v, x in zip(valid, u)]
+    return [alpha_schedule(n_steps, a) if v else [0.0] * n_steps for v, a in zip(valid, a_max)]  # daim
 
 
-def mix(x_hat, x_ref, alpha):
-    """Eq. 11: x~ = x^ + alpha (x_ref - x^), written as the equal convex form (1 - alpha) x^ + alpha x_ref
-    so that alpha = 0 returns x^ and alpha = 1 returns x_ref bit-for-bit (x_ref must be finite)."""
-    return (1.0 - alpha) * x_hat + alpha * x_ref
+def step_weight(k: int, n_steps: int, lin_speed: float, ang_speed: float, cfg: DAIMConfig) -> float:
+    """The weight the selected mixer gives one valid reference after denoising step k (1..K): one entry
+    of ``mixer_weights``."""
+    if not 1 <= k <= n_steps:
+        raise ValueError(f"need 1 <= k <= K; got k={k}, K={n_steps}")
+    u = dynamic_factor(lin_speed, ang_speed, cfg)
+    return mixer_weights(cfg, n_steps, [True], [u], [alpha_max_of_u(u, cfg)])[0][k - 1]
+
+
+def mix(x_hat: torch.Tensor, x_ref: torch.Tensor, alpha) -> torch.Tensor:
+    """Eq. 11: x~ = x^ + alpha (x_ref - x^), as one ``torch.lerp``: exactly x^ where alpha = 0 and exactly
+    x_ref where alpha = 1 (x_ref must be finite). ``alpha``: a float or a tensor broadcasting against x^."""
+    return torch.lerp(x_hat, x_ref, alpha)

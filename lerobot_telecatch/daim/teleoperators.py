@@ -7,7 +7,7 @@
 
 Each retargets to ``--teleop.hand`` and returns the env's normalised action as
 ``{"<actuator>.pos": value, ..., "teleop_valid": 0/1}``. ``make_env_operator`` gives the same sources
-to the env wrapper (``lerobot_env_telecatch.operator_wrapper``) as ``reference(observation)``.
+to the env wrapper (``operator_env.OperatorWrapper``) as ``reference(observation)``.
 """
 from __future__ import annotations
 
@@ -27,6 +27,10 @@ from .synthetic_operator import SyntheticOperator
 
 _log = logging.getLogger(__name__)
 VALID_KEY = "teleop_valid"
+# The newest tick of an in-process ``telecatch_sim`` robot (``lerobot_telecatch.robot``), which publishes
+# {"observation": env obs, "catch": index, "seed": env seed} every tick: LeRobot's record / teleoperate
+# loops never call ``send_feedback``, so the synthetic operator reads it from here when not fed.
+LIVE_SIM: dict = {}
 
 
 @lru_cache(maxsize=8)
@@ -231,19 +235,32 @@ class SyntheticTeleoperator(_RetargetingTeleoperator):
         self.operator = SyntheticOperator(self.config.profile, self.config.hand, self.actuator_names, self.low,
                                           self.high, seed=self.config.seed, control_hz=self.control_hz)
         self._observation: dict | None = None
+        self._fed, self._catch = False, None  # fed by send_feedback, or following LIVE_SIM's catches
         self._connected = True
 
     def send_feedback(self, feedback: dict) -> None:
         """``{"observation": env_observation}`` (and ``{"reset": seed}`` at an episode start)."""
+        self._fed = True
         if "reset" in feedback:
             self.operator.reset(feedback["reset"])
         if "observation" in feedback:
             self._observation = feedback["observation"]
 
     def get_action(self) -> dict:
+        if not self._fed and LIVE_SIM:
+            self._follow_live_sim()
         if self._observation is None:
             return self._as_action(None)
         return self._as_action(self.operator.act(self._observation))
+
+    def _follow_live_sim(self) -> None:
+        """Act on the in-process sim's newest observation; re-seed at each new catch (as the env wrapper does)."""
+        from .operator_env import episode_seed
+
+        if LIVE_SIM["catch"] != self._catch:
+            self._catch = LIVE_SIM["catch"]
+            self.operator.reset(episode_seed(self.config.seed, LIVE_SIM["seed"]))
+        self._observation = LIVE_SIM["observation"]
 
 
 # LeRobot's make_teleoperator_from_config looks types up by config class: map ours

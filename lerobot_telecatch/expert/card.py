@@ -1,6 +1,7 @@
 """The dataset card of a collected Tele-Catch dataset, rendered from the dataset's own metadata.
 
-Template: ``datasets_cards/telecatch_dataset_card.md.j2`` (Jinja2) in the repository; its context comes
+Template: ``lerobot_telecatch/templates/telecatch_dataset_card.md.j2`` (Jinja2, package data; the
+repository's ``datasets_cards/`` links to it); its context comes
 from ``meta/info.json`` (LeRobot), ``meta/telecatch_collection.json`` and ``meta/telecatch_episodes.jsonl``
 (written by ``telecatch collect``). ``render_card(root)`` returns the Markdown text (with the Hub's YAML
 header); ``telecatch collect`` saves it as ``<root>/README.md`` and ``telecatch push`` uploads it.
@@ -16,14 +17,15 @@ LICENSES = {"apache-2.0": "Apache License 2.0 (https://www.apache.org/licenses/L
 
 
 def default_template() -> Path:
-    """``datasets_cards/telecatch_dataset_card.md.j2`` of the repository this package is installed from."""
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        candidate = parent / "datasets_cards" / CARD_TEMPLATE_NAME
-        if candidate.exists():
-            return candidate
-    raise FileNotFoundError(f"dataset card template {CARD_TEMPLATE_NAME} not found above {here}; pass "
-                            "--card_template=<path to datasets_cards/telecatch_dataset_card.md.j2>")
+    """The shipped ``lerobot_telecatch/templates/telecatch_dataset_card.md.j2`` (package data; the
+    repository's ``datasets_cards/`` links to it)."""
+    from ..core.resources import package_file
+
+    path = package_file(f"templates/{CARD_TEMPLATE_NAME}")
+    if not path.is_file():
+        raise FileNotFoundError(f"dataset card template {path} is missing from this install; pass "
+                                "--card_template=<path to a telecatch_dataset_card.md.j2>")
+    return path
 
 
 def _names(names) -> str:

@@ -94,5 +94,7 @@ class ExpertPolicy(nn.Module):
 
 
 def shipped_expert_dir(hand: str) -> Path:
-    """Where the repo's trained expert for ``hand`` lives (the embedded default)."""
-    return Path(__file__).resolve().parent.parent / "checkpoints" / f"expert_{hand}"
+    """Where the trained expert for ``hand`` ships (package data ``checkpoints/expert_<hand>``, the embedded default)."""
+    from ..core.resources import package_file
+
+    return package_file(f"checkpoints/expert_{hand}")

@@ -1,8 +1,11 @@
 """``telecatch pipeline`` configuration: one dataclass per stage, presets in ``configs/pipeline/``.
 
 The defaults are the ``demo`` preset (``configs/pipeline/demo.json`` holds the same values, tested);
-``--preset=paper`` reads ``configs/pipeline/paper.json``. Any field can be overridden on the command
-line (``--train.steps=500``), as with every draccus config.
+``--preset=paper`` reads ``configs/pipeline/paper.json``. The presets and the policy configs
+(``train.config_dir``) ship inside the package (``lerobot_telecatch/configs``, found through
+``core.resources``: a working-directory ``configs/...`` copy first, else the shipped file), so they work
+from any folder of an installed package. Any field can be overridden on the command line
+(``--train.steps=500``), as with every draccus config.
 """
 from __future__ import annotations
 
@@ -31,7 +34,7 @@ class TrainStage:
     save_freq: int = 400
     log_freq: int = 25
     seed: int = 1000
-    config_dir: str = "configs/policies"
+    config_dir: str = "configs/policies"  # a folder; relative: the working directory's, else the shipped one
 
 
 @dataclass

@@ -4,7 +4,8 @@
     telecatch pipeline --preset=paper       # configs/pipeline/paper.json (hours; a GPU for training)
     telecatch pipeline --force='[teleop]'   # re-run a finished stage (and the ones after it)
 
-Every stage's outputs go under ``out/<hand>/``; ``out/pipeline_state.json`` records the finished stages,
+The presets ship in the package (``lerobot_telecatch/configs/pipeline``; the repository's ``configs``
+links there); an unknown ``--preset`` names the shipped ones. Every stage's outputs go under ``out/<hand>/``; ``out/pipeline_state.json`` records the finished stages,
 so a re-run (after an interruption, or with changed evaluation settings) does only what is missing.
 """
 from __future__ import annotations

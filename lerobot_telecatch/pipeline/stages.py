@@ -11,11 +11,11 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from ..core.resources import config_path
 from .config import PipelineConfig
 from .train_log import last_progress, parse_train_log, write_curves
 
 POLICY_LABELS = {"dp_u3r": "DP-U3R", "dp3": "DP3", "diffusion": "DP"}
-PROJECT_ROOT = Path(__file__).resolve().parents[2]
 
 
 def policy_label(name: str) -> str:
@@ -24,12 +24,6 @@ def policy_label(name: str) -> str:
 
 def dataset_repo_id(cfg: PipelineConfig, hand: str) -> str:
     return f"local/telecatch_{cfg.preset}_{hand}"
-
-
-def resolve_path(path: str | Path) -> Path:
-    """A config-relative path: as given if it exists from the working directory, else from the project root."""
-    path = Path(path)
-    return path if path.is_absolute() or path.exists() else PROJECT_ROOT / path
 
 
 def console_script(name: str) -> str:
@@ -79,7 +73,7 @@ def train_episodes(dataset_root: str | Path) -> list[int]:
 
 def lerobot_train_args(cfg: PipelineConfig, policy: str, dataset: dict, out_dir: Path) -> list[str]:
     t = cfg.train
-    config_file = resolve_path(Path(t.config_dir) / f"{policy}.json")
+    config_file = config_path(Path(t.config_dir) / f"{policy}.json")  # explicit/working-dir, else shipped
     if not config_file.exists():
         raise FileNotFoundError(f"train.policies: no config {config_file} for policy {policy!r}")
     episodes = "[" + ",".join(map(str, train_episodes(dataset["root"]))) + "]"
@@ -192,14 +186,15 @@ def teleop(cfg: PipelineConfig, hand: str, folder: Path, trained: dict) -> dict:
 
 def videos(cfg: PipelineConfig, hand: str, folder: Path, trained: dict) -> dict:
     """Per object: the same env seed run by the operator alone (left) and by Tele-Catch (right)."""
+    from ..core.daim_config import DAIMConfig
     from ..daim.denoise_hook import attach_daim
-    from ..daim.eval_teleop import episode_seed, load_policy, make_env, run_episode
-    from ..daim.schedule import DAIMConfig
+    from ..daim.eval_teleop import episode_seed, make_env, run_episode
+    from ..policies.runtime import load_policy
     from ..viz.media import side_by_side, write_grid, write_video
 
     name = next(iter(trained))
     operator = cfg.videos.operator or cfg.evaluate.operators[0]
-    lp = load_policy(policy_label(name), trained[name]["path"], n_action_steps=cfg.evaluate.n_action_steps)
+    lp = load_policy(trained[name]["path"], n_action_steps=cfg.evaluate.n_action_steps, name=policy_label(name))
     attach_daim(lp.policy, DAIMConfig(mixer="daim"), preprocessor=lp.preprocessor)
     ecfg = teleop_config(cfg, hand, operator, trained, eval_objects(cfg), folder, sweeps=False)
     outputs = []

@@ -2,8 +2,9 @@
 both LeRobot diffusion policies with a point-cloud encoder; plus the fast dataset reader, the
 ``telecatch eval-mse`` evaluation and the latency helpers.
 
-Importing this package registers the point-cloud processor step and installs the fast reader for
-wide-column datasets (see ``fast_dataset``); LeRobot's plugin discovery imports it in every CLI.
+Importing this package registers the point-cloud processor step and installs the fast reader, which
+serves only datasets of the Tele-Catch schema on LeRobot 0.6.1 (see ``fast_dataset``; off with
+``LEROBOT_TELECATCH_FAST_READER=0``); LeRobot's plugin discovery imports it in every CLI.
 """
 from __future__ import annotations
 

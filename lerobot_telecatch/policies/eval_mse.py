@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from lerobot.utils.constants import ACTION
+from ..core.keys import ACTION, ACTION_IS_PAD
+from .runtime import load_policy
 
 _log = logging.getLogger(__name__)
 SPLIT_COLUMN = "episode_split"
@@ -85,20 +86,6 @@ def sample_indices(n: int, max_samples: int) -> list[int]:
 # ---------------------------------------------------------------------------------------------------
 # Policy side
 # ---------------------------------------------------------------------------------------------------
-def load_policy(path: str | Path, device: str = "cpu"):
-    """(policy in eval mode, preprocessor, postprocessor) of a saved LeRobot policy."""
-    import lerobot_telecatch.plugins  # noqa: F401  (registers dp_u3r / dp3)
-    from lerobot.configs import PreTrainedConfig
-    from lerobot.policies.factory import get_policy_class, make_pre_post_processors
-
-    cfg = PreTrainedConfig.from_pretrained(path)
-    cfg.device = device
-    policy = get_policy_class(cfg.type).from_pretrained(path, config=cfg).eval()
-    pre, post = make_pre_post_processors(cfg, pretrained_path=str(path),
-                                         preprocessor_overrides={"device_processor": {"device": device}})
-    return policy, pre, post
-
-
 def _masked_mse(pred: torch.Tensor, target: torch.Tensor, is_pad: torch.Tensor | None) -> tuple[float, int]:
     """Sum of squared errors over valid (B, T) steps, mean over the action dim -> (sum, count)."""
     err = (pred - target).pow(2).mean(-1)  # (B, T)
@@ -112,7 +99,7 @@ def batch_errors(policy, post, batch: dict, gen: torch.Generator, n_noise_draws:
     model = policy.diffusion
     cfg = policy.config
     actions = batch[ACTION]                                  # (B, horizon, A), normalised
-    is_pad = batch.get("action_is_pad")
+    is_pad = batch.get(ACTION_IS_PAD)
     b = actions.shape[0]
     global_cond = model._prepare_global_conditioning(batch)  # (B, G)
     sums = {"noise_mse": [0.0, 0], "target_mse": [0.0, 0]}
@@ -149,7 +136,8 @@ def evaluate_policy(path: str | Path, cfg: EvalMSEConfig, episodes_by_task: dict
     from lerobot.datasets.factory import resolve_delta_timestamps
     from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 
-    policy, pre, post = load_policy(path, cfg.device)
+    lp = load_policy(path, cfg.device)
+    policy, pre, post = lp.policy, lp.preprocessor, lp.postprocessor
     meta = LeRobotDatasetMetadata(cfg.dataset_repo_id, root=cfg.dataset_root)
     results = {}
     for task_i, (task, episodes) in enumerate(episodes_by_task.items()):

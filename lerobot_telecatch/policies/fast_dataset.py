@@ -1,19 +1,25 @@
-"""Fast random access for LeRobotDatasets with wide numeric columns (the 1300 x 3 point cloud).
+"""Fast random access for LeRobotDatasets of the Tele-Catch schema (the 1300 x 3 point cloud).
 
 LeRobot 0.6.1's ``DatasetReader.get_item`` builds every item through the Hugging Face ``datasets``
 formatting path: the base row is converted value by value (``torch.tensor`` of nested Python lists),
 and each ``delta_timestamps`` key is queried again through ``hf_dataset[key][indices]``. With a
 (1300, 3) cloud column that costs ~60-80 ms per item, which dominates CPU training.
 
-This module replaces that path, for datasets that are purely numeric (no videos/images, no language
-columns, no transforms) and have at least one wide column, with a gather from NumPy views of the
-memory-mapped Arrow buffers: the same keys, dtypes, shapes and values (tested bit-exact against the
-original), ~100x faster. Any other dataset keeps LeRobot's own code path.
+This module replaces that path with a gather from NumPy views of the memory-mapped Arrow buffers: the
+same keys, dtypes, shapes and values (tested bit-exact against the original), ~100x faster. It is used
+only where it is tested equal:
+
+- LeRobot 0.6.1 (``core.lerobot_version``); on any other version it is not installed and one warning
+  says so;
+- datasets whose features are exactly the schema of ``core.dataset_schema`` (``matches_schema``: float32,
+  int64 and bool columns, whose items LeRobot also gives in the stored dtype), without videos, images,
+  language columns or image transforms; any other dataset reads through LeRobot's own code;
+- unless switched off: ``LEROBOT_TELECATCH_FAST_READER=0`` (read each time a dataset is first indexed,
+  so it also reaches DataLoader workers).
 
 It is installed when ``lerobot_telecatch.policies`` is imported, which LeRobot's plugin discovery does
-in every ``lerobot-*`` CLI (through ``lerobot_env_telecatch``), so ``lerobot-train`` on our datasets is
-fast with no flag. ``TELECATCH_FAST_READER=0`` turns it off (``=1`` also enables it for narrow
-datasets).
+in every ``lerobot-*`` CLI (through ``lerobot_telecatch.plugins``), so ``lerobot-train`` on our datasets is
+fast with no flag.
 """
 from __future__ import annotations
 
@@ -27,10 +33,12 @@ import numpy as np
 import pyarrow as pa
 import torch
 
+from ..core.lerobot_version import patch_allowed
+
 _log = logging.getLogger(__name__)
 
-WIDE_COLUMN_MIN_ELEMENTS = 256  # a feature with at least this many numbers per frame makes a dataset "wide"
-ENV_FLAG = "TELECATCH_FAST_READER"
+ENV_FLAG = "LEROBOT_TELECATCH_FAST_READER"  # "0" (or false / off / no): LeRobot's own reader for every dataset
+PATCH_NAME = "the fast dataset reader"
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -115,19 +123,12 @@ class _FastState:
 _STATES: "weakref.WeakKeyDictionary[object, _FastState | None]" = weakref.WeakKeyDictionary()
 
 
-def dataset_is_wide(meta) -> bool:
-    """True when a non-visual feature holds at least WIDE_COLUMN_MIN_ELEMENTS numbers per frame."""
-    for ft in meta.features.values():
-        if ft.get("dtype") in ("video", "image"):
-            continue
-        if int(np.prod(ft.get("shape") or (1,))) >= WIDE_COLUMN_MIN_ELEMENTS:
-            return True
-    return False
+def switched_off() -> bool:
+    return os.environ.get(ENV_FLAG, "").strip().lower() in ("0", "false", "off", "no")
 
 
 def _eligible(reader) -> bool:
-    flag = os.environ.get(ENV_FLAG, "").strip()
-    if flag == "0":
+    if switched_off():
         return False
     meta = reader._meta
     if meta.video_keys or meta.camera_keys or reader._image_transforms is not None:
@@ -136,7 +137,9 @@ def _eligible(reader) -> bool:
         return False
     if reader.hf_dataset is None or getattr(reader.hf_dataset, "_indices", None) is not None:
         return False
-    return flag == "1" or dataset_is_wide(meta)
+    from ..core.dataset_schema import matches_schema  # (imports the env, which imports this plugin)
+
+    return matches_schema(meta.features)
 
 
 def _build_state(reader) -> _FastState | None:
@@ -189,12 +192,14 @@ def fast_get_item(reader, state: _FastState, idx: int) -> dict:
         idx += n_rows
     if not 0 <= idx < n_rows:
         raise IndexError(f"index {idx} out of range for a dataset of {n_rows} frames")
+    replaced = state.delta_indices or {}  # delta keys: their base row is replaced below (kept in place: None)
     if state.shared_starts is not None:  # one chunk lookup for every column
         ci = int(state.shared_starts.searchsorted(idx, side="right")) - 1
         k = idx - int(state.shared_starts[ci])
-        item = {name: _tensor(col.chunks[ci][k]) for name, col in state.columns.items()}
+        item = {name: None if name in replaced else _tensor(col.chunks[ci][k])
+                for name, col in state.columns.items()}
     else:
-        item = {name: _tensor(col.row(idx)) for name, col in state.columns.items()}
+        item = {name: None if name in replaced else _tensor(col.row(idx)) for name, col in state.columns.items()}
     if state.delta_indices is not None:
         abs_idx = int(item["index"])
         ep_idx = int(item["episode_index"])
@@ -217,11 +222,13 @@ def fast_get_item(reader, state: _FastState, idx: int) -> dict:
 # Installation on LeRobot's DatasetReader
 # ---------------------------------------------------------------------------------------------------
 def install() -> bool:
-    """Route ``DatasetReader.get_item`` through the fast path for eligible datasets (idempotent)."""
+    """Route ``DatasetReader.get_item`` through the fast path for eligible datasets (idempotent). Nothing
+    is patched when switched off (``LEROBOT_TELECATCH_FAST_READER=0``) or on an untested LeRobot version
+    (one warning). Returns True when it patched now."""
     from lerobot.datasets.dataset_reader import DatasetReader
 
     original = DatasetReader.get_item
-    if getattr(original, "_telecatch_fast", False):
+    if getattr(original, "_telecatch_fast", False) or switched_off() or not patch_allowed(PATCH_NAME):
         return False
 
     @functools.wraps(original)

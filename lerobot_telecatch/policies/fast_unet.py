@@ -1,33 +1,28 @@
-"""Inference paths for LeRobot's 1D diffusion UNet at batch 1 on a CPU.
+"""The no-grad inference path of LeRobot's 1D diffusion UNet at batch 1 on a CPU.
 
 Measured here (torch 2.11 CPU, one thread): at batch 1 and horizon 16 the UNet's tensors are tiny, so a
 sampling loop is dominated by per-operator cost (PyTorch's slow im2col ``Conv1d`` / ``ConvTranspose1d``
 path, ~170 us per conv, then the dispatch of several hundred small operators per denoising step), and
 by GEMM shapes MKL handles badly (an (O, C*k) @ (C*k, 8) product is 2-4x slower than its transpose).
-Two paths live here:
-
-- ``PackedUnet1d`` (used by ``fast_conditional_sample``, the policies' no-grad sampling path): the same
-  UNet, weights viewed or packed once (re-packed automatically when a parameter is modified in place,
-  re-assigned or moved), run with ~12 operators per residual block:
-  * every convolution is two GEMMs: an exact im2col as a product with a constant 0/1 shift matrix
-    (``shift_matrix``: each entry is one input entry or 0; zero padding, stride and the transposed
-    convolution are all encoded in it), then one ``addmm`` / ``baddbmm`` with the packed weight and the
-    bias; layers with >= ``TIME_MAJOR_MIN_CHANNELS`` outputs run in the fast time-major orientation;
-  * the FiLM embedding ``Linear(Mish([t_emb, g]))`` of every block is split as
-    ``W_t Mish(t_emb) + W_g Mish(g) + b``: the time part for all DDIM timesteps is computed once and
-    cached with the weights, the observation part once per chunk, both for all blocks in one GEMM;
-  * the DDIM update uses the scheduler's own coefficients (``ddim_plan``: the same 0-dim tensors and
-    operations as ``DDIMScheduler.step``, bit-identical), other schedulers (DDPM, DAIM's mixing proxy)
-    their own ``step``.
-  It gives LeRobot's actions to float32 round-off (tests/test_policies_fast.py). ``torch.compile``
-  (inductor, CPU) was measured too: the stock UNet took 87 s to compile here and was still 1.7x slower
-  per call than this path; compiling this path took 241 s and gained nothing.
-- ``make_fast_unet`` / ``CachedConditioningUnet``: the earlier, module-level version (each conv as
-  unfold + GEMM, FiLM global term cached); kept for API compatibility.
+``PackedUnet1d`` (used by ``fast_conditional_sample``, the policies' no-grad sampling path) is the same
+UNet, weights viewed or packed once (re-packed automatically when a parameter is modified in place,
+re-assigned or moved), run with ~12 operators per residual block:
+* every convolution is two GEMMs: an exact im2col as a product with a constant 0/1 shift matrix
+  (``shift_matrix``: each entry is one input entry or 0; zero padding, stride and the transposed
+  convolution are all encoded in it), then one ``addmm`` / ``baddbmm`` with the packed weight and the
+  bias; layers with >= ``TIME_MAJOR_MIN_CHANNELS`` outputs run in the fast time-major orientation;
+* the FiLM embedding ``Linear(Mish([t_emb, g]))`` of every block is split as
+  ``W_t Mish(t_emb) + W_g Mish(g) + b``: the time part for all DDIM timesteps is computed once and
+  cached with the weights, the observation part once per chunk, both for all blocks in one GEMM;
+* the DDIM update uses the scheduler's own coefficients (``ddim_plan``: the same 0-dim tensors and
+  operations as ``DDIMScheduler.step``, bit-identical), other schedulers (DDPM, DAIM's mixing proxy)
+  their own ``step``.
+It gives LeRobot's actions to float32 round-off (tests/test_policies_fast.py). ``torch.compile``
+(inductor, CPU) was measured too: the stock UNet took 87 s to compile here and was still 1.7x slower
+per call than this path; compiling this path took 241 s and gained nothing. (The earlier unfold + GEMM
+path, kept for BENCHMARKS.md's before / after figure, is ``bench/unfold_gemm_unet.py``.)
 """
 from __future__ import annotations
-
-import copy
 
 import torch
 import torch.nn.functional as F  # noqa: N812
@@ -36,142 +31,6 @@ from torch import Tensor, nn
 from .param_watch import ParameterWatch
 
 
-class GemmConv1d(nn.Module):
-    """``nn.Conv1d`` (groups=1, dilation=1) as pad + unfold + GEMM. (B, C, L) -> (B, O, L')."""
-
-    def __init__(self, conv: nn.Conv1d):
-        super().__init__()
-        if conv.groups != 1 or conv.dilation != (1,) or conv.padding_mode != "zeros" or isinstance(conv.padding, str):
-            raise ValueError("GemmConv1d supports groups=1, dilation=1, integer zero padding")
-        self.conv = conv
-
-    def forward(self, x: Tensor) -> Tensor:
-        conv = self.conv
-        (k,), (s,), (p,) = conv.kernel_size, conv.stride, conv.padding
-        b, c, _ = x.shape
-        cols = F.pad(x, (p, p)).unfold(2, k, s)                 # (B, C, L', k)
-        l_out = cols.shape[2]
-        cols = cols.permute(0, 2, 1, 3).reshape(b * l_out, c * k)  # (B*L', C*k)
-        w = conv.weight.reshape(conv.out_channels, c * k)       # (O, C*k)
-        y = torch.addmm(conv.bias, cols, w.t()) if conv.bias is not None else cols @ w.t()
-        return y.view(b, l_out, -1).transpose(1, 2)               # (B, O, L')
-
-
-class GemmConvTranspose1d(nn.Module):
-    """``nn.ConvTranspose1d`` (groups=1, dilation=1, output_padding=0) as zero-insertion + pad +
-    unfold + GEMM with the flipped kernel. (B, C, L) -> (B, O, (L-1)s - 2p + k)."""
-
-    def __init__(self, conv: nn.ConvTranspose1d):
-        super().__init__()
-        if conv.groups != 1 or conv.dilation != (1,) or conv.output_padding != (0,):
-            raise ValueError("GemmConvTranspose1d supports groups=1, dilation=1, output_padding=0")
-        self.conv = conv
-
-    def forward(self, x: Tensor) -> Tensor:
-        conv = self.conv
-        (k,), (s,), (p,) = conv.kernel_size, conv.stride, conv.padding
-        b, c, length = x.shape
-        up = x.new_zeros(b, c, (length - 1) * s + 1)
-        up[:, :, ::s] = x                                        # (B, C, (L-1)s+1)
-        cols = F.pad(up, (k - 1 - p, k - 1 - p)).unfold(2, k, 1)  # (B, C, L', k)
-        l_out = cols.shape[2]
-        cols = cols.permute(0, 2, 1, 3).reshape(b * l_out, c * k)
-        # weight (C, O, k) -> flipped (O, C, k) -> (O, C*k)
-        w = conv.weight.flip(-1).transpose(0, 1).reshape(conv.out_channels, c * k)
-        y = torch.addmm(conv.bias, cols, w.t()) if conv.bias is not None else cols @ w.t()
-        return y.view(b, l_out, -1).transpose(1, 2)
-
-
-def _tie_parameters(copy_root: nn.Module, original_root: nn.Module) -> None:
-    """Make every parameter / buffer of ``copy_root`` the very tensor of ``original_root``."""
-    for (_, mc), (_, mo) in zip(copy_root.named_modules(), original_root.named_modules(), strict=True):
-        for name in list(mc._parameters):
-            mc._parameters[name] = mo._parameters[name]
-        for name in list(mc._buffers):
-            mc._buffers[name] = mo._buffers[name]
-
-
-def _swap_convs(module: nn.Module) -> None:
-    for name, child in module.named_children():
-        if type(child) is nn.Conv1d:
-            setattr(module, name, GemmConv1d(child))
-        elif type(child) is nn.ConvTranspose1d:
-            setattr(module, name, GemmConvTranspose1d(child))
-        else:
-            _swap_convs(child)
-
-
-def make_fast_unet(unet: nn.Module) -> nn.Module:
-    """A structural copy of ``unet`` sharing its parameters, with GEMM convolutions (inference)."""
-    fast = copy.deepcopy(unet)
-    _tie_parameters(fast, unet)
-    _swap_convs(fast)
-    return fast.eval()
-
-
-class CachedConditioningUnet(nn.Module):
-    """Calls a LeRobot ``DiffusionConditionalUnet1d`` (or its fast copy) with the FiLM global-
-    conditioning term precomputed once per chunk. Use ``set_global_cond(g)`` then ``forward(x, t)``."""
-
-    def __init__(self, unet: nn.Module):
-        super().__init__()
-        self.unet = unet
-        self._film: dict[nn.Module, Tensor] = {}
-        self._t_dim = unet.diffusion_step_encoder[-1].out_features
-
-    def _film_layers(self):
-        for m in self.unet.modules():
-            if hasattr(m, "cond_encoder"):
-                yield m
-
-    def set_global_cond(self, global_cond: Tensor) -> None:
-        """Precompute W_g Mish(g) + b of each FiLM layer. (B, G)."""
-        mg = F.mish(global_cond)
-        self._film = {}
-        for block in self._film_layers():
-            lin = block.cond_encoder[-1]
-            self._film[block] = F.linear(mg, lin.weight[:, self._t_dim:], lin.bias)
-
-    def forward(self, x: Tensor, timestep: Tensor) -> Tensor:
-        """(B, T, A), (B,) -> (B, T, A), same as unet(x, timestep, global_cond)."""
-        unet = self.unet
-        t_mish = F.mish(unet.diffusion_step_encoder(timestep))  # (B, t_dim)
-        film = {blk: F.linear(t_mish, blk.cond_encoder[-1].weight[:, : self._t_dim]) + g
-                for blk, g in self._film.items()}
-        x = x.transpose(1, 2)  # (B, A, T)
-        skips = []
-        for res1, res2, down in unet.down_modules:
-            x = _res_block(res1, x, film[res1])
-            x = _res_block(res2, x, film[res2])
-            skips.append(x)
-            x = down(x)
-        for mid in unet.mid_modules:
-            x = _res_block(mid, x, film[mid])
-        for res1, res2, up in unet.up_modules:
-            x = torch.cat((x, skips.pop()), dim=1)
-            x = _res_block(res1, x, film[res1])
-            x = _res_block(res2, x, film[res2])
-            x = up(x)
-        return unet.final_conv(x).transpose(1, 2)
-
-
-def _res_block(block: nn.Module, x: Tensor, cond_embed: Tensor) -> Tensor:
-    """DiffusionConditionalResidualBlock1d.forward with the FiLM embedding given. (B, C, T)."""
-    out = block.conv1(x)
-    cond_embed = cond_embed.unsqueeze(-1)
-    if block.use_film_scale_modulation:
-        scale = cond_embed[:, : block.out_channels]
-        bias = cond_embed[:, block.out_channels:]
-        out = scale * out + bias
-    else:
-        out = out + cond_embed
-    out = block.conv2(out)
-    return out + block.residual_conv(x)
-
-
-# ---------------------------------------------------------------------------------------------------
-# Packed inference path
-# ---------------------------------------------------------------------------------------------------
 def shift_matrix(l_in: int, k: int, stride: int, pad: int, transposed: bool = False,
                  dtype=torch.float32, device=None) -> tuple[Tensor, int]:
     """The 0/1 matrix S (l_in, k * l_out) with ``(x @ S).view(B, C * k, l_out)`` = the im2col columns of a

@@ -17,16 +17,15 @@ from pathlib import Path
 import torch
 
 from lerobot.configs import FeatureType, PolicyFeature
-from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 
+from ..core.keys import ACTION, OBS_ENV_STATE, OBS_POINT_CLOUD, OBS_STATE
+from ..core.resources import config_path
 from .fast_unet import fast_conditional_sample
-from .pointcloud_diffusion import OBS_POINT_CLOUD
 
 SHARED_FIELDS = ("n_obs_steps", "horizon", "n_action_steps", "drop_n_last_frames", "down_dims", "kernel_size",
                  "n_groups", "diffusion_step_embed_dim", "use_film_scale_modulation", "noise_scheduler_type",
                  "num_train_timesteps", "num_inference_steps", "beta_schedule", "prediction_type",
                  "clip_sample", "clip_sample_range")
-ENCODER_FIELDS = ("point_mlp_dims",)  # given to both point-cloud policies
 POLICY_CONFIG_FILES = {"DP": "diffusion.json", "DP3": "dp3.json", "DP-U3R": "dp_u3r.json"}
 TUPLE_FIELDS = ("down_dims", "point_mlp_dims")
 
@@ -41,12 +40,13 @@ def telecatch_features(state_dim: int = 30, env_dim: int = 31, action_dim: int =
     return inputs, {ACTION: PolicyFeature(FeatureType.ACTION, (action_dim,))}
 
 
-def shipped_policy_fields(config_dir: str | Path) -> dict[str, dict]:
+def shipped_policy_fields(config_dir: str | Path | None = None) -> dict[str, dict]:
     """The ``policy`` sections of ``configs/policies/{diffusion,dp3,dp_u3r}.json`` (lists as tuples, minus
-    ``type``), keyed DP / DP3 / DP-U3R."""
+    ``type``), keyed DP / DP3 / DP-U3R. ``config_dir``: default the shipped ``configs/policies``."""
+    folder = Path(config_dir) if config_dir is not None else config_path("configs/policies")
     out = {}
     for name, fname in POLICY_CONFIG_FILES.items():
-        fields = dict(json.loads((Path(config_dir) / fname).read_text())["policy"])
+        fields = dict(json.loads((folder / fname).read_text())["policy"])
         fields.pop("type", None)
         out[name] = {k: tuple(v) if k in TUPLE_FIELDS and v is not None else v for k, v in fields.items()}
     return out

@@ -39,11 +39,10 @@ from lerobot.policies.diffusion.modeling_diffusion import (
     _make_noise_scheduler,
 )
 from lerobot.policies.pretrained import PreTrainedPolicy
-from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 from lerobot.utils.import_utils import require_package
 
 from ..core.daim_config import DAIMConfig, attach_denoise_hook
-from ..core.keys import OBS_POINT_CLOUD
+from ..core.keys import ACTION, ACTION_IS_PAD, OBS_ENV_STATE, OBS_POINT_CLOUD, OBS_STATE
 from .fast_unet import fast_conditional_sample
 from .param_watch import ParameterWatch
 from .pointcloud_encoder import EncoderOutput, gather_points, reconstruction_loss
@@ -304,7 +303,7 @@ class PointCloudDiffusionModel(DiffusionModel):
         target = eps if self.config.prediction_type == "epsilon" else trajectory
         loss = F.mse_loss(pred, target, reduction="none")
         if self.config.do_mask_loss_for_padding:
-            mask = (~batch["action_is_pad"]).unsqueeze(-1)
+            mask = (~batch[ACTION_IS_PAD]).unsqueeze(-1)  # (B, horizon, 1)
             return (loss * mask).sum() / (mask.sum() * loss.shape[-1]).clamp_min(1)
         return loss.mean()
 

@@ -7,7 +7,8 @@ from typing import Any
 from lerobot.configs import PipelineFeatureType, PolicyFeature
 from lerobot.processor import ObservationProcessorStep, ProcessorStepRegistry
 
-from .pointcloud_diffusion import OBS_POINT_CLOUD, check_point_cloud, point_cloud_error
+from ..core.keys import OBS_POINT_CLOUD
+from .pointcloud_diffusion import check_point_cloud, point_cloud_error
 
 POINT_CLOUD_STEP_NAME = "telecatch_point_cloud_processor"
 

@@ -49,8 +49,7 @@ def register_hand(hand: HandModel) -> HandModel:
 
 
 def get_hand(name: str) -> HandModel:
-    from . import _load_builtin  # noqa: F401  (registers built-in hands)
-
+    """The registered hand ``name`` (the built-in ones register when the ``hands`` package is imported)."""
     try:
         return _REGISTRY[name]
     except KeyError:
@@ -60,6 +59,4 @@ def get_hand(name: str) -> HandModel:
 
 
 def hand_names() -> list[str]:
-    from . import _load_builtin  # noqa: F401
-
     return sorted(_REGISTRY)

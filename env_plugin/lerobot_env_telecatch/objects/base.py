@@ -206,10 +206,6 @@ class ObjectModel:
         low, high = self.bounds()
         return high - low
 
-    @property
-    def has_mesh(self) -> bool:
-        return any(p.kind == "mesh" for p in self.parts)
-
     def scaled(self, factor: float, mass: float | None = None) -> "ObjectModel":
         """A copy scaled by ``factor``; mass defaults to ``mass * factor**3`` (same density)."""
         new_mass = self.mass * factor ** 3 if mass is None else mass

@@ -1,6 +1,6 @@
-"""A small LeRobot ``diffusion`` policy with random weights, for tests and the DAIM overhead bench.
-
-No checkpoint and no download: ``pretrained_backbone_weights=None``, state + environment-state inputs.
+"""A small LeRobot ``diffusion`` policy with random weights, for the DAIM tests and the DAIM overhead bench
+(``bench/bench_daim.py`` imports it from here). No checkpoint and no download: ``pretrained_backbone_weights=None``,
+state + environment-state inputs.
 """
 from __future__ import annotations
 

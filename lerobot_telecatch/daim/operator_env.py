@@ -1,32 +1,40 @@
 """Attach a teleoperator to the catching env: its reference action becomes part of the observation.
 
-``lerobot-eval --env.type=telecatch --env.operator=novice`` builds the gym id ``CatchTeleop-v0``
-(registered here), i.e. ``TelecatchEnv`` inside ``OperatorWrapper``. Extra observation keys (LeRobot's
-``preprocess_observation`` turns each into ``observation.<key>``; they are not policy inputs):
+``lerobot-eval --env.type=telecatch --env.operator=novice`` builds the gym id ``TELEOP_ENV_ID``
+(``lerobot_telecatch/CatchTeleop-v0``, registered when ``lerobot_telecatch.daim`` is imported: LeRobot's
+plugin discovery does it through ``lerobot_telecatch.plugins``), i.e. ``TelecatchEnv`` inside
+``OperatorWrapper``. Extra observation keys (LeRobot's ``preprocess_observation`` turns each into
+``observation.<key>``; they are not policy inputs):
 
   ``teleop_action``    (A,) the operator's reference, normalised env action in [-1, 1] (0 when silent)
   ``teleop_valid``     (1,) 1.0 = a fresh reference, 0.0 = none (a silent glove)
   ``object_dynamics``  (6,) object linear (m/s) and angular (rad/s) velocity, world frame: the sim's
                        (``operator_dynamics="sim"``) or finite differences of the observed pose
-                       (``"estimate"``, for a policy that is not given privileged state)
+                       (``"estimate"``, for a policy that is not given privileged state; NaN = unknown
+                       until two poses were seen, which the DAIM hook maps to alpha = 0: the policy alone)
 
 Operators: a synthetic profile name or JSON path (``novice``, ``expert``, ``ideal``), ``udp`` /
 ``udp:PORT`` (a live glove, protocol v1 on 127.0.0.1), ``replay:PATH`` (a recorded glove stream).
 With ``operator_drives=True`` the env executes the operator's reference instead of the policy's action
-(Tele-Pure through ``lerobot-eval``; the policy then only has to load). The operator code lives in
-``lerobot_telecatch.daim`` and is imported only when an operator is attached.
+(Tele-Pure through ``lerobot-eval``; the policy then only has to load). ``action_log=PATH`` appends one
+JSON line per step (``action_log.py``): what the env was sent, what it executed, and the reference.
 """
 from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
+from lerobot_env_telecatch.configuration_telecatch import TELEOP_ENV_ID
 
-TELEOP_ENV_ID = "lerobot_env_telecatch/CatchTeleop-v0"
-TELEOP_ENTRY_POINT = "lerobot_env_telecatch.operator_wrapper:make_teleop_env"
+from ..core.geometry import quat_conj, quat_mul, rotation_vector
+from ..core.keys import ENV_STATE, OBJECT_DYNAMICS, TELEOP_ACTION, TELEOP_VALID
+from .action_log import ActionLog
+
+TELEOP_ENTRY_POINT = "lerobot_telecatch.daim.operator_env:make_teleop_env"
 DYNAMICS_SOURCES = ("sim", "estimate")
 
 
 def register() -> None:
+    """Register ``TELEOP_ENV_ID`` with gymnasium (idempotent)."""
     if TELEOP_ENV_ID not in gym.registry:
         gym.register(id=TELEOP_ENV_ID, entry_point=TELEOP_ENTRY_POINT, max_episode_steps=None,
                      disable_env_checker=True)
@@ -41,8 +49,11 @@ def episode_seed(operator_seed: int, env_seed: int | None) -> int | None:
 
 
 class VelocityEstimator:
-    """Object linear/angular velocity from successive positions and quaternions (finite differences,
-    exponentially smoothed): the dynamics DAIM needs when the state is not privileged."""
+    """Object linear/angular velocity (6,) from successive positions and quaternions (finite differences,
+    exponentially smoothed): the dynamics DAIM needs when the state is not privileged.
+
+    Unknown (NaN) until two poses were seen; the first difference then starts the smoothed estimate (a
+    zero start would claim an object at rest, i.e. DAIM's largest alpha_max, while it flies)."""
 
     def __init__(self, dt: float, smoothing: float = 0.5):
         self.dt, self.smoothing = dt, smoothing
@@ -50,47 +61,32 @@ class VelocityEstimator:
 
     def reset(self) -> None:
         self.prev_pos = self.prev_quat = None
-        self.lin = np.zeros(3)
-        self.ang = np.zeros(3)
+        self.velocity = np.full(6, np.nan)  # (6,) lin (m/s), ang (rad/s)
 
     def update(self, pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
         pos, quat = np.asarray(pos, float), np.asarray(quat, float)
         if self.prev_pos is not None:
             lin = (pos - self.prev_pos) / self.dt
-            dq = _quat_mul(quat, _quat_conj(self.prev_quat))
-            if dq[0] < 0:
-                dq = -dq
-            angle = 2.0 * np.arctan2(np.linalg.norm(dq[1:]), dq[0])
-            axis = dq[1:] / (np.linalg.norm(dq[1:]) + 1e-12)
-            ang = axis * angle / self.dt
-            a = self.smoothing
-            self.lin = a * self.lin + (1 - a) * lin
-            self.ang = a * self.ang + (1 - a) * ang
+            ang = rotation_vector(quat_mul(quat, quat_conj(self.prev_quat))) / self.dt
+            raw = np.concatenate([lin, ang])
+            if np.isnan(self.velocity).any():
+                self.velocity = raw
+            else:
+                self.velocity = self.smoothing * self.velocity + (1 - self.smoothing) * raw
         self.prev_pos, self.prev_quat = pos, quat
-        return np.concatenate([self.lin, self.ang])
-
-
-def _quat_mul(a, b):
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw])
-
-
-def _quat_conj(q):
-    return np.array([q[0], -q[1], -q[2], -q[3]])
+        return self.velocity.copy()
 
 
 def make_operator(spec: str, env, seed: int = 0):
     """An object with ``reset(seed)`` and ``reference(observation) -> (action (A,) or None)``."""
-    from lerobot_telecatch.daim.teleoperators import make_env_operator
+    from .teleoperators import make_env_operator
 
     return make_env_operator(spec, env, seed=seed)
 
 
 class OperatorWrapper(gym.Wrapper):
     def __init__(self, env: gym.Env, operator: str, operator_seed: int = 0, operator_drives: bool = False,
-                 operator_dynamics: str = "sim"):
+                 operator_dynamics: str = "sim", action_log: str | None = None):
         super().__init__(env)
         if operator_dynamics not in DYNAMICS_SOURCES:
             raise ValueError(f"operator_dynamics={operator_dynamics!r}; expected one of {DYNAMICS_SOURCES}")
@@ -102,11 +98,12 @@ class OperatorWrapper(gym.Wrapper):
         self.operator = make_operator(operator, env, seed=operator_seed)
         n = base.n_actions
         spaces = dict(env.observation_space.spaces)
-        spaces["teleop_action"] = gym.spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
-        spaces["teleop_valid"] = gym.spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32)
-        spaces["object_dynamics"] = gym.spaces.Box(-np.inf, np.inf, shape=(6,), dtype=np.float32)
+        spaces[TELEOP_ACTION] = gym.spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
+        spaces[TELEOP_VALID] = gym.spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32)
+        spaces[OBJECT_DYNAMICS] = gym.spaces.Box(-np.inf, np.inf, shape=(6,), dtype=np.float32)
         self.observation_space = gym.spaces.Dict(spaces)
         self.estimator = VelocityEstimator(1.0 / base.cfg.control_hz)
+        self.action_log = ActionLog(action_log) if action_log else None
         self._reference = np.zeros(n, dtype=np.float32)
         self._valid = False
 
@@ -115,44 +112,58 @@ class OperatorWrapper(gym.Wrapper):
         self._valid = ref is not None and bool(np.isfinite(ref).all())
         self._reference = (np.clip(ref, -1.0, 1.0).astype(np.float32) if self._valid
                            else np.zeros_like(self._reference))
-        env_state = np.asarray(obs["environment_state"], dtype=np.float64)
+        env_state = np.asarray(obs[ENV_STATE], dtype=np.float64)
         if self.operator_dynamics == "sim":
             dyn = env_state[7:13]
         else:
             dyn = self.estimator.update(env_state[0:3], env_state[3:7])
         out = dict(obs)
-        out["teleop_action"] = self._reference.copy()
-        out["teleop_valid"] = np.array([1.0 if self._valid else 0.0], dtype=np.float32)
-        out["object_dynamics"] = dyn.astype(np.float32)
+        out[TELEOP_ACTION] = self._reference.copy()
+        out[TELEOP_VALID] = np.array([1.0 if self._valid else 0.0], dtype=np.float32)
+        out[OBJECT_DYNAMICS] = dyn.astype(np.float32)
         return out
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         obs, info = self.env.reset(seed=seed, options=options)
         self.operator.reset(episode_seed(self.operator_seed, seed))
         self.estimator.reset()
+        if self.action_log is not None:
+            self.action_log.new_episode(seed)
         return self._augment(obs), info
 
     def step(self, action):
-        if self.operator_drives and self._valid:
-            action = self._reference
-        obs, reward, terminated, truncated, info = self.env.step(action)
+        drove = bool(self.operator_drives and self._valid)
+        executed = self._reference if drove else action
+        if self.action_log is not None:
+            self.action_log.write(sent=action, executed=executed, reference=self._reference, valid=self._valid)
+        obs, reward, terminated, truncated, info = self.env.step(executed)
         info = dict(info)
         info["teleop_valid"] = self._valid
-        info["teleop_drove"] = bool(self.operator_drives and self._valid)
+        info["teleop_drove"] = drove
         return self._augment(obs), reward, terminated, truncated, info
+
+    @property
+    def task(self) -> str:
+        """The env's ``task_description``. LeRobot 0.6.1's eval probes every sub-env for ``task`` too, and a
+        worker of an async vector env (``--eval.batch_size`` > 1) dies on a missing attribute."""
+        return self.env.unwrapped.task_description
 
     def close(self):
         closer = getattr(self.operator, "close", None)
         if closer is not None:
             closer()
+        if self.action_log is not None:
+            self.action_log.close()
         return super().close()
 
 
 def make_teleop_env(operator: str = "novice", operator_seed: int = 0, operator_drives: bool = False,
-                    operator_dynamics: str = "sim", **env_kwargs) -> OperatorWrapper:
-    from .catch_env import TelecatchEnv
+                    operator_dynamics: str = "sim", action_log: str | None = None,
+                    **env_kwargs) -> OperatorWrapper:
+    from lerobot_env_telecatch.catch_env import TelecatchEnv
 
-    return OperatorWrapper(TelecatchEnv(**env_kwargs), operator, operator_seed, operator_drives, operator_dynamics)
+    return OperatorWrapper(TelecatchEnv(**env_kwargs), operator, operator_seed, operator_drives,
+                           operator_dynamics, action_log)
 
 
 register()

@@ -170,9 +170,10 @@ def test_lerobot_eval_cli_runs_a_saved_policy_on_telecatch(tmp_path):
     # the installed distribution, not this checkout's sys.path, must provide the env type
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     env.update(HF_HUB_OFFLINE="1", OMP_NUM_THREADS="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
-    cmd = [str(BIN / "lerobot-eval"), f"--policy.path={policy_dir}", "--env.type=telecatch",
-           "--env.point_cloud=false", "--eval.n_episodes=2", "--eval.batch_size=1", f"--output_dir={out_dir}",
-           "--policy.device=cpu"]
+    # batch 2: LeRobot's async vector env, whose workers probe the plain env's ``task`` attribute
+    cmd = [str(BIN / "lerobot-eval"), f"--policy.path={policy_dir}", "--env.type=telecatch", "--env.hand=shadow",
+           "--env.object=teapot", "--env.launch_mode=throw_x", "--env.point_cloud=false", "--eval.n_episodes=2",
+           "--eval.batch_size=2", f"--output_dir={out_dir}", "--policy.device=cpu"]
     assert not any("discover_packages_path" in arg for arg in cmd)
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=240, env=env, cwd=tmp_path)
     log = proc.stdout + proc.stderr

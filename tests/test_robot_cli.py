@@ -164,6 +164,8 @@ def test_train_on_recorded_then_rollout_with_daim(recorded, tmp_path):
 
 @pytest.mark.slow
 def test_kill_9_keeps_every_saved_episode_and_resume_continues(tmp_path):
+    pytest.importorskip("deepdiff", reason="lerobot-record --resume needs LeRobot's deepdiff extra: "
+                        "pip install 'lerobot[deepdiff-dep]==0.6.1'")
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     root, repo = tmp_path / "dataset", "local/telecatch_killed"

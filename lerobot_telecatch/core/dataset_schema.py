@@ -50,12 +50,16 @@ def store_cloud(cloud: np.ndarray, grid_m: float | None = CLOUD_GRID_M) -> np.nd
     """(N, 3) metres -> the stored form: float32 rounded to the nearest multiple of ``grid_m`` (a power of
     two, so the rounding is exact arithmetic; None: no rounding). The cloud must be finite."""
     cloud = np.asarray(cloud, dtype=np.float32)
-    if not np.isfinite(cloud).all():
+    # one reduction first (NaN / inf make the sum non-finite); the exact test only when it is not finite
+    if not np.isfinite(cloud.sum(dtype=np.float64)) and not np.isfinite(cloud).all():
         raise ValueError(f"{OBS_POINT_CLOUD}: non-finite coordinates; expected an (N, 3) cloud in metres")
     if grid_m is None:
         return cloud
     scale = np.float32(1.0 / grid_m)
-    return np.round(cloud * scale) / scale
+    out = cloud * scale          # (N, 3) in grid steps: exact (a power of two)
+    np.rint(out, out=out)        # to the nearest step (ties to even)
+    out /= scale
+    return out
 
 
 def make_frame(obs: dict, action: np.ndarray, reward: float, success: bool, done: bool, split: int,

@@ -28,6 +28,7 @@ from lerobot_env_telecatch.configuration_telecatch import TELEOP_ENV_ID
 from ..core.geometry import quat_conj, quat_mul, rotation_vector
 from ..core.keys import ENV_STATE, OBJECT_DYNAMICS, TELEOP_ACTION, TELEOP_VALID
 from .action_log import ActionLog
+from .teleoperators import episode_seed, make_env_operator  # noqa: F401  (episode_seed: re-exported)
 
 TELEOP_ENTRY_POINT = "lerobot_telecatch.daim.operator_env:make_teleop_env"
 DYNAMICS_SOURCES = ("sim", "estimate")
@@ -38,14 +39,6 @@ def register() -> None:
     if TELEOP_ENV_ID not in gym.registry:
         gym.register(id=TELEOP_ENV_ID, entry_point=TELEOP_ENTRY_POINT, max_episode_steps=None,
                      disable_env_checker=True)
-
-
-def episode_seed(operator_seed: int, env_seed: int | None) -> int | None:
-    """The operator's seed for one episode: a pure function of (operator_seed, env reset seed)."""
-    if env_seed is None:
-        return None
-    return int(np.random.SeedSequence([int(operator_seed) & 0xFFFFFFFF, int(env_seed) & 0xFFFFFFFF])
-               .generate_state(1)[0])
 
 
 class VelocityEstimator:
@@ -79,8 +72,6 @@ class VelocityEstimator:
 
 def make_operator(spec: str, env, seed: int = 0):
     """An object with ``reset(seed)`` and ``reference(observation) -> (action (A,) or None)``."""
-    from .teleoperators import make_env_operator
-
     return make_env_operator(spec, env, seed=seed)
 
 

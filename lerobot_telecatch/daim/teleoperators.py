@@ -27,6 +27,14 @@ from .synthetic_operator import SyntheticOperator
 
 _log = logging.getLogger(__name__)
 VALID_KEY = "teleop_valid"
+
+
+def episode_seed(operator_seed: int, env_seed: int | None) -> int | None:
+    """The operator's seed for one episode: a pure function of (operator_seed, env reset seed)."""
+    if env_seed is None:
+        return None
+    return int(np.random.SeedSequence([int(operator_seed) & 0xFFFFFFFF, int(env_seed) & 0xFFFFFFFF])
+               .generate_state(1)[0])
 # The newest tick of an in-process ``telecatch_sim`` robot (``lerobot_telecatch.robot``), which publishes
 # {"observation": env obs, "catch": index, "seed": env seed} every tick: LeRobot's record / teleoperate
 # loops never call ``send_feedback``, so the synthetic operator reads it from here when not fed.
@@ -255,8 +263,6 @@ class SyntheticTeleoperator(_RetargetingTeleoperator):
 
     def _follow_live_sim(self) -> None:
         """Act on the in-process sim's newest observation; re-seed at each new catch (as the env wrapper does)."""
-        from .operator_env import episode_seed
-
         if LIVE_SIM["catch"] != self._catch:
             self._catch = LIVE_SIM["catch"]
             self.operator.reset(episode_seed(self.config.seed, LIVE_SIM["seed"]))

@@ -8,10 +8,11 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
-from ..core.dataset_schema import FPS, SPLITS
+from ..core.dataset_schema import CLOUD_GRID_M, FPS, SPLITS
 from .checkpoint import ExpertMeta
 from .collect_config import CollectConfig, catch_config, file_sha256
 from .journal import atomic_write_bytes, atomic_write_json
+from .merge import DATA_FILE_COMPRESSION
 from .shards import n_val_episodes
 
 EPISODES_META = "meta/telecatch_episodes.jsonl"
@@ -97,6 +98,9 @@ def _collection(cfg: CollectConfig, checkpoint: Path, expert_meta: ExpertMeta, e
         "quality": {"formula": "Q(tau) = 1[no_drop(tau) and ||p_T^obj - p_T^palm||_2 < delta]", "delta_m": cfg.delta,
                     "filter_enabled": not cfg.keep_all, "max_attempts_per_episode": cfg.max_attempts},
         "counts": {"per_object": counts.per, "total": counts.totals()},
+        "storage": {"point_cloud": f"float32 metres on a {CLOUD_GRID_M} m grid (core.dataset_schema)",
+                    "point_cloud_grid_m": CLOUD_GRID_M, "data_files": f"parquet, {DATA_FILE_COMPRESSION}, "
+                                                                      "byte_stream_split floats"},
         "env": {"catch_config": json.loads(json.dumps(asdict(catch_config(cfg, cfg.objects[0])), default=str)),
                 "env_plugin": "lerobot_env_telecatch"},
         "expert": {"checkpoint": str(checkpoint), "sha256": file_sha256(checkpoint / "expert.safetensors"),

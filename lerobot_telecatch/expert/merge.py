@@ -3,9 +3,10 @@
 The merged data files are written the way LeRobot writes them (one row group per episode, in order)
 with a compact encoding: zstd (pyarrow's default level) instead of snappy, and the byte-stream-split
 encoding for the nested float columns (each value's bytes in separate streams, so the slowly varying high
-bytes of neighbouring points compress), dictionary pages for the scalar ones. Measured on a collected
-dataset with a float16 cloud: 5.2-5.4 KB per frame instead of 8.3 KB with LeRobot's snappy / plain
-(BENCHMARKS.md). Every parquet reader (LeRobot, ``datasets``, pyarrow, pandas) reads it.
+bytes and the zero low bytes of the grid cloud compress: ``core.dataset_schema``), dictionary pages for
+the scalar ones. Measured on a collected dataset (600 frames, 2 objects): 4.8 KB per frame, against 8.2 KB
+for the same grid cloud with LeRobot's snappy / plain and 16.1 KB before the grid. Every parquet reader
+(LeRobot, ``datasets``, pyarrow, pandas) reads it.
 """
 from __future__ import annotations
 

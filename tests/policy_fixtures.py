@@ -92,3 +92,15 @@ def save_checkpoint(policy, stats: dict, path: str | Path) -> Path:
     pre.save_pretrained(path)
     post.save_pretrained(path)
     return Path(path)
+
+
+def assert_items_equal(fast: dict, ref: dict) -> None:
+    """Two dataset items (our fast reader's, LeRobot's) have the same keys, dtypes, shapes and values."""
+    import torch
+
+    assert list(fast) == list(ref)
+    for k, v in ref.items():
+        if isinstance(v, str):
+            assert fast[k] == v
+        else:
+            assert fast[k].dtype == v.dtype and fast[k].shape == v.shape and torch.equal(fast[k], v), k

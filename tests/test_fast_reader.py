@@ -16,6 +16,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot_telecatch.core import lerobot_version
 from lerobot_telecatch.core.dataset_schema import dataset_features, make_frame
 from lerobot_telecatch.policies import fast_dataset
+from policy_fixtures import assert_items_equal
 
 DELTAS = {"observation.point_cloud": [-1 / 60, 0.0], "observation.state": [-1 / 60, 0.0],
           "action": [i / 60 for i in range(4)]}
@@ -45,15 +46,6 @@ def _write(root, on_grid=True, extra_feature=False, lengths=(7, 5, 9)):
     return root
 
 
-def _assert_items_equal(fast: dict, ref: dict) -> None:
-    assert list(fast) == list(ref)
-    for k, v in ref.items():
-        if isinstance(v, str):
-            assert fast[k] == v
-        else:
-            assert fast[k].dtype == v.dtype and fast[k].shape == v.shape and torch.equal(fast[k], v), k
-
-
 @pytest.mark.parametrize("on_grid", [True, False])
 @pytest.mark.parametrize("deltas", [None, DELTAS])
 @pytest.mark.parametrize("episodes", [None, [0, 2]])
@@ -63,7 +55,7 @@ def test_items_equal_lerobots(tmp_path, on_grid, deltas, episodes):
     assert fast_dataset.is_installed()
     for i in range(len(ds)):
         fast, ref = ds[i], fast_dataset.original_get_item(ds.reader, i)
-        _assert_items_equal(fast, ref)
+        assert_items_equal(fast, ref)
     assert fast_dataset._STATES.get(ds.reader) is not None  # the fast path was taken
 
 

@@ -18,6 +18,7 @@ from lerobot_telecatch.policies.fast_unet import fast_conditional_sample
 from lerobot_telecatch.policies.pointcloud_diffusion import check_point_cloud
 from lerobot_telecatch.policies.pointcloud_encoder import DP3Encoder, U3REncoder, reconstruction_loss
 from lerobot_telecatch.policies.processor_pointcloud import PointCloudProcessorStep
+from policy_fixtures import assert_items_equal
 
 REPO_ID = "telecatch/policy-test"
 POLICY_TYPES = ["dp_u3r", "dp3"]
@@ -290,13 +291,7 @@ def test_fast_reader_items_equal_lerobots(policy_dataset_root, episodes, with_de
     deltas = resolve_delta_timestamps(cfg, _meta(policy_dataset_root)) if with_deltas else None
     ds = LeRobotDataset(REPO_ID, root=policy_dataset_root, episodes=episodes, delta_timestamps=deltas)
     for i in [0, 1, 2, 15, 29, 30, 31, 60, len(ds) // 2, len(ds) - 2, len(ds) - 1]:  # episode edges + inside
-        fast, ref = ds[i], fast_dataset.original_get_item(ds.reader, i)
-        assert list(fast) == list(ref)
-        for k, v in ref.items():
-            if isinstance(v, str):
-                assert fast[k] == v
-            else:
-                assert fast[k].dtype == v.dtype and fast[k].shape == v.shape and torch.equal(fast[k], v), k
+        assert_items_equal(ds[i], fast_dataset.original_get_item(ds.reader, i))
     assert fast_dataset._STATES.get(ds.reader) is not None  # the fast path was taken
 
 

@@ -72,7 +72,7 @@ def test_record_writes_the_collectors_schema_and_the_envs_frames(recorded):
     root, logs = recorded
     dataset = LeRobotDataset(REPO, root=root)
     assert dataset.num_episodes == N_EPISODES and dataset.fps == 60
-    assert matches_schema(dataset.features)  # the collector's keys, dtypes and shapes (float16 cloud)
+    assert matches_schema(dataset.features)  # the collector's keys, dtypes and shapes (the float32 cloud on its grid)
     meta = read_jsonl(root / "meta" / "telecatch_episodes.jsonl")
     assert [m["seed"] for m in meta] == list(range(N_EPISODES))
     assert [m["object"] for m in meta] == [OBJECTS[k % len(OBJECTS)] for k in range(N_EPISODES)]

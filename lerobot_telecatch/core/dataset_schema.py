@@ -33,11 +33,12 @@ LEROBOT_DEFAULT_KEYS = ("timestamp", "frame_index", "episode_index", "index", "t
 
 
 def dataset_features(state_names: list[str], action_names: list[str], n_points: int = 1300) -> dict:
-    """LeRobot ``features`` for ``LeRobotDataset.create``."""
+    """LeRobot ``features`` for ``LeRobotDataset.create``; ``n_points=0``: no point-cloud column."""
+    cloud = {OBS_POINT_CLOUD: {"dtype": "float32", "shape": (n_points, 3), "names": ["points", "xyz"]}} if n_points else {}
     return {
         OBS_STATE: {"dtype": "float32", "shape": (len(state_names),), "names": list(state_names)},
         OBS_ENV_STATE: {"dtype": "float32", "shape": (len(ENV_STATE_NAMES),), "names": list(ENV_STATE_NAMES)},
-        OBS_POINT_CLOUD: {"dtype": "float32", "shape": (n_points, 3), "names": ["points", "xyz"]},
+        **cloud,
         ACTION: {"dtype": "float32", "shape": (len(action_names),), "names": list(action_names)},
         "next.reward": {"dtype": "float32", "shape": (1,), "names": None},
         "next.success": {"dtype": "bool", "shape": (1,), "names": None},
@@ -64,11 +65,13 @@ def store_cloud(cloud: np.ndarray, grid_m: float | None = CLOUD_GRID_M) -> np.nd
 
 def make_frame(obs: dict, action: np.ndarray, reward: float, success: bool, done: bool, split: int,
                task: str) -> dict:
-    """One ``add_frame`` dict from an env observation and the action taken in it."""
+    """One ``add_frame`` dict from an env observation and the action taken in it (the cloud column only when
+    the observation has a cloud)."""
+    cloud = {OBS_POINT_CLOUD: store_cloud(obs[POINT_CLOUD])} if POINT_CLOUD in obs else {}
     return {
         OBS_STATE: np.asarray(obs[AGENT_POS], dtype=np.float32),
         OBS_ENV_STATE: np.asarray(obs[ENV_STATE], dtype=np.float32),
-        OBS_POINT_CLOUD: store_cloud(obs[POINT_CLOUD]),
+        **cloud,
         ACTION: np.asarray(action, dtype=np.float32),
         "next.reward": np.array([reward], dtype=np.float32),
         "next.success": np.array([success], dtype=bool),

@@ -15,13 +15,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.dataset_schema import dataset_features, make_frame
-from ..core.keys import OBS_POINT_CLOUD, POINT_CLOUD
+from ..core.keys import POINT_CLOUD
 
 TELEOP_ACTION_FEATURE = "teleop.action"
 TELEOP_VALID_FEATURE = "teleop.valid"
 ALPHA_FEATURE = "daim.alpha"
 TRAIN_SPLIT = 0
-_NO_CLOUD = np.zeros((0, 3), np.float32)
 
 
 def shared_autonomy_features(action_names: list[str]) -> dict:
@@ -40,10 +39,8 @@ def recording_features(env) -> dict:
     shared-autonomy keys."""
     base = env.unwrapped
     n_points = env.observation_space[POINT_CLOUD].shape[0] if observes_cloud(env) else 0
-    features = dataset_features(base.state_names, base.action_names, n_points=n_points)
-    if not observes_cloud(env):
-        del features[OBS_POINT_CLOUD]
-    return features | shared_autonomy_features(base.action_names)
+    return dataset_features(base.state_names, base.action_names, n_points=n_points) \
+        | shared_autonomy_features(base.action_names)
 
 
 class SharedAutonomyRecorder:
@@ -53,17 +50,12 @@ class SharedAutonomyRecorder:
         from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
         self.task = env.unwrapped.task_description
-        self.with_cloud = observes_cloud(env)
         self.dataset = LeRobotDataset.create(repo_id, fps=int(fps), features=recording_features(env), root=root,
                                              robot_type=robot_type, use_videos=False)
 
     def add(self, obs: dict, executed: np.ndarray, reward: float, success: bool, done: bool,
             reference: np.ndarray, valid: float, alpha: float) -> None:
-        if not self.with_cloud:  # the schema's frame minus its cloud (see the module doc)
-            obs = {**obs, POINT_CLOUD: _NO_CLOUD}
         frame = make_frame(obs, executed, float(reward), bool(success), bool(done), TRAIN_SPLIT, self.task)
-        if not self.with_cloud:
-            del frame[OBS_POINT_CLOUD]
         frame[TELEOP_ACTION_FEATURE] = np.asarray(reference, dtype=np.float32)
         frame[TELEOP_VALID_FEATURE] = np.array([valid], np.float32)
         frame[ALPHA_FEATURE] = np.array([alpha], np.float32)

@@ -19,6 +19,7 @@ import numpy as np
 from lerobot.teleoperators.config import TeleoperatorConfig
 from lerobot.teleoperators.teleoperator import Teleoperator
 
+from ..core.keys import TELEOP_VALID
 from .glove_protocol import GloveFrame
 from .glove_udp import DEFAULT_HOST, DEFAULT_PORT, GloveUDPReceiver
 from .replay import GloveReplay
@@ -26,7 +27,7 @@ from .retarget import HumanCalibration, Retargeter, WristCalibration, WristPose
 from .synthetic_operator import SyntheticOperator
 
 _log = logging.getLogger(__name__)
-VALID_KEY = "teleop_valid"
+VALID_KEY = TELEOP_VALID
 
 
 def episode_seed(operator_seed: int, env_seed: int | None) -> int | None:

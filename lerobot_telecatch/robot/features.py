@@ -45,10 +45,10 @@ class ArrayFeature(tuple):
 OUTCOME_COLUMNS = ("next.reward", "next.success", "next.done", "episode_split")
 # robot observation key -> the env observation key it carries
 ENV_KEYS = {"state": K.AGENT_POS, "environment_state": K.ENV_STATE, "point_cloud": K.POINT_CLOUD,
-            "teleop_action": K.TELEOP_ACTION, "teleop_valid": K.TELEOP_VALID, "object_dynamics": K.OBJECT_DYNAMICS}
+            K.TELEOP_ACTION: K.TELEOP_ACTION, K.TELEOP_VALID: K.TELEOP_VALID, K.OBJECT_DYNAMICS: K.OBJECT_DYNAMICS}
 DATASET_KEYS = {"state": K.OBS_STATE, "environment_state": K.OBS_ENV_STATE, "point_cloud": K.OBS_POINT_CLOUD,
-                "teleop_action": K.TELEOP_ACTION_KEY, "teleop_valid": K.TELEOP_VALID_KEY,
-                "object_dynamics": K.OBJECT_DYNAMICS_KEY}
+                K.TELEOP_ACTION: K.TELEOP_ACTION_KEY, K.TELEOP_VALID: K.TELEOP_VALID_KEY,
+                K.OBJECT_DYNAMICS: K.OBJECT_DYNAMICS_KEY}
 
 
 @lru_cache(maxsize=8)
@@ -75,9 +75,9 @@ def observation_features(hand: str, point_cloud: bool, operator: bool) -> dict[s
         feats["point_cloud"] = ArrayFeature(schema[K.OBS_POINT_CLOUD]["shape"], schema[K.OBS_POINT_CLOUD])
     if operator:
         n = len(action_names)
-        feats["teleop_action"] = ArrayFeature((n,), {"dtype": "float32", "shape": (n,), "names": list(action_names)})
-        feats["teleop_valid"] = ArrayFeature((1,), {"dtype": "float32", "shape": (1,), "names": None})
-        feats["object_dynamics"] = ArrayFeature((6,), {"dtype": "float32", "shape": (6,), "names": [
+        feats[K.TELEOP_ACTION] = ArrayFeature((n,), {"dtype": "float32", "shape": (n,), "names": list(action_names)})
+        feats[K.TELEOP_VALID] = ArrayFeature((1,), {"dtype": "float32", "shape": (1,), "names": None})
+        feats[K.OBJECT_DYNAMICS] = ArrayFeature((6,), {"dtype": "float32", "shape": (6,), "names": [
             f"object_{kind}_vel_{a}" for kind in ("lin", "ang") for a in "xyz"]})
     return feats
 

@@ -59,9 +59,11 @@ def set_active(robot) -> None:
 
 
 def clear_active(robot) -> None:
+    """The robot is gone: no dataset hook acts for it, and no teleoperator follows its (last) observation."""
     global _active
     if _active is not None and _active() is robot:
         _active = None
+        withdraw_observation()
 
 
 def active_robot(robot_type: str | None = ROBOT_TYPE):
@@ -79,6 +81,13 @@ def publish_observation(obs: dict, catch: int, seed: int) -> None:
     live = getattr(teleoperators, "LIVE_SIM", None)
     if live is not None:
         live.update(observation=obs, catch=catch, seed=seed)
+
+
+def withdraw_observation() -> None:
+    """Stop the in-process synthetic teleoperator following a sim (the robot disconnected)."""
+    from lerobot_telecatch.daim import teleoperators
+
+    getattr(teleoperators, "LIVE_SIM", {}).clear()
 
 
 # ---- 1, 2: array features --------------------------------------------------------------------------
@@ -174,11 +183,7 @@ def tick_columns(features: dict, tick, task: str) -> dict:
     """The dataset columns of one stepped tick, by the collector's ``make_frame`` (its dtypes, its cloud)."""
     from ..core import dataset_schema as schema
 
-    obs = dict(tick.obs)
-    has_cloud = K.OBS_POINT_CLOUD in features
-    if not has_cloud:
-        obs[K.POINT_CLOUD] = np.zeros((1, 3), np.float32)  # make_frame wants one; not stored
-    values = schema.make_frame(obs, tick.action, tick.reward, tick.success, tick.done, split=0, task=task)
+    values = schema.make_frame(tick.obs, tick.action, tick.reward, tick.success, tick.done, split=0, task=task)
     return {k: v for k, v in values.items() if k in features}
 
 

@@ -23,6 +23,7 @@ from functools import cached_property
 import numpy as np
 from lerobot.robots.robot import Robot
 
+from ..core import keys as K
 from . import lerobot_hooks
 from .catch_log import CatchRecord, log_catch
 from .config_telecatch_sim import TelecatchSimConfig
@@ -30,7 +31,7 @@ from .deadlines import TickMonitor
 from .features import ENV_KEYS, action_features, hand_names, observation_features
 
 _log = logging.getLogger(__name__)
-VALID_KEY = "teleop_valid"  # our teleoperators' validity flag (0 = a silent glove)
+VALID_KEY = K.TELEOP_VALID  # our teleoperators' validity flag (0 = a silent glove)
 
 
 @dataclass

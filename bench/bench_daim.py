@@ -16,8 +16,8 @@ import time
 import torch
 
 from lerobot_telecatch.core.keys import OBS_ENV_STATE, OBS_STATE
-from lerobot_telecatch.daim.denoise_hook import (OBJECT_DYNAMICS_KEY, TELEOP_ACTION_KEY, TELEOP_VALID_KEY,
-                                                 action_normalizer_from_stats, attach_daim)
+from lerobot_telecatch.daim.denoise_hook import (OBJECT_DYNAMICS_KEY, OBJECT_RELATIVE_KEY, TELEOP_ACTION_KEY,
+                                                 TELEOP_VALID_KEY, action_normalizer_from_stats, attach_daim)
 from lerobot_telecatch.daim.schedule import DAIMConfig
 
 from _common import REPO, BenchRun, Figure, add_json_option
@@ -30,7 +30,9 @@ SIZES = {"tiny": (32, 64), "small": (128, 256, 512), "default": (512, 1024, 2048
 
 def _teleop_keys(batch: dict, g: torch.Generator) -> dict:
     return {**batch, TELEOP_ACTION_KEY: torch.rand(1, 26, generator=g) * 2 - 1, TELEOP_VALID_KEY: torch.ones(1, 1),
-            OBJECT_DYNAMICS_KEY: torch.tensor([[0.1, 0.0, -0.5, 1.0, 0.0, 0.0]])}
+            OBJECT_DYNAMICS_KEY: torch.tensor([[0.1, 0.0, -0.5, 1.0, 0.0, 0.0]]),
+            # held in the hand (handover's per-dimension weights: its dearer path; other mixers ignore it)
+            OBJECT_RELATIVE_KEY: torch.tensor([[0.04, 0.02, 0.0, -0.05]])}
 
 
 def interleaved(policy, batches: list[dict], reps: int, mixer: str) -> dict:
@@ -80,17 +82,18 @@ def bench_shipped_dp_u3r(reps: int, mixer: str) -> dict:
     return {"size": "dp_u3r", "down_dims": list(policy.config.down_dims), **interleaved(policy, batches, reps, mixer)}
 
 
-def hook_cost_us(reps: int = 2000) -> float:
+def hook_cost_us(reps: int = 2000, mixer: str = "daim") -> float:
     """The hook's own work per chunk, without the UNet: context + weights + 10 mixing steps (median, us)."""
     from diffusers import DDIMScheduler
 
     from lerobot_telecatch.daim.denoise_hook import MixingScheduler
 
     policy = tiny_diffusion_policy(seed=0)
-    handle = attach_daim(policy, DAIMConfig())
+    handle = attach_daim(policy, DAIMConfig(mixer=mixer))
     batch = {TELEOP_ACTION_KEY: torch.rand(1, 26), TELEOP_VALID_KEY: torch.ones(1, 1),
-             OBJECT_DYNAMICS_KEY: torch.tensor([[0.1, 0.0, -0.5, 1.0, 0.0, 0.0]])}
-    sched = MixingScheduler(DDIMScheduler(num_train_timesteps=100), DAIMConfig())
+             OBJECT_DYNAMICS_KEY: torch.tensor([[0.1, 0.0, -0.5, 1.0, 0.0, 0.0]]),
+             OBJECT_RELATIVE_KEY: torch.tensor([[0.04, 0.02, 0.0, -0.05]])}
+    sched = MixingScheduler(DDIMScheduler(num_train_timesteps=100), DAIMConfig(mixer=mixer))
     out = torch.randn(1, 16, 26)
     times = []
     for _ in range(reps):
@@ -114,11 +117,14 @@ def hook_cost_us(reps: int = 2000) -> float:
 def figures(out: dict) -> list[Figure]:
     def label(r: dict) -> str:
         model = ("shipped DP-U3R, fast path" if r["size"] == "dp_u3r" else "LeRobot diffusion, stock loop")
-        return f"DAIM overhead on one chunk, {model}, UNet {tuple(r['down_dims'])} ({r['reps']} reps, interleaved)"
+        return (f"mixer {r['mixer']} overhead on one chunk, {model}, UNet {tuple(r['down_dims'])} "
+                f"({r['reps']} reps, interleaved)")
 
-    figs = [Figure(f"daim_overhead_pct_{r['size']}", label(r), r["overhead_pct"], "%", "<= 3") for r in out["results"]]
-    return figs + [Figure("daim_hook_us_per_chunk", "DAIM hook alone per chunk (context, weights, 10 blends)",
-                          out["hook_only_us_per_chunk"], "us")]
+    tag = "" if out["mixer"] == "daim" else f"_{out['mixer']}"
+    figs = [Figure(f"daim_overhead_pct_{r['size']}{tag}", label(r), r["overhead_pct"], "%",
+                   "<= 3" if out["mixer"] == "daim" else None) for r in out["results"]]
+    return figs + [Figure(f"daim_hook_us_per_chunk{tag}", f"mixer {out['mixer']} hook alone per chunk (context, "
+                          "weights, 10 blends)", out["hook_only_us_per_chunk"], "us")]
 
 
 def main() -> None:
@@ -135,7 +141,8 @@ def main() -> None:
     rows = [bench_shipped_dp_u3r(5 * args.reps, args.mixer) if s == "dp_u3r" else  # ~9 ms chunks: cheap
             bench(s, args.reps if s != "default" else max(5, args.reps // 3), args.mixer)
             for s in args.sizes.split(",")]
-    out = {"torch_threads": torch.get_num_threads(), "hook_only_us_per_chunk": hook_cost_us(args.hook_reps),
+    out = {"torch_threads": torch.get_num_threads(), "mixer": args.mixer,
+           "hook_only_us_per_chunk": hook_cost_us(args.hook_reps, args.mixer),
            "results": rows}
     print(json.dumps(out, indent=2))
     bench_run.write(args.json, figures(out), out)

@@ -165,6 +165,25 @@ def test_expert_skill_found_or_falls_back(env, tiny_expert, tmp_path, monkeypatc
                                                         render_mode=None), expert=tiny_expert)
 
 
+def test_the_profiles_expert_checkpoint_wins_over_the_shipped_expert(env, tiny_expert, tmp_path):
+    """A profile that names another expert gets it although the hand has a shipped one; null means the shipped
+    one; a shipped checkpoint can be named by its folder name."""
+    from lerobot_telecatch.expert.checkpoint import shipped_expert_dir
+
+    shipped = shipped_expert_dir("shadow")
+    assert (shipped / "expert.safetensors").is_file()
+    folder = tiny_expert_folder(tiny_expert, tmp_path / "other")
+    op = SyntheticOperator.for_env(_with(expert_checkpoint=str(folder)), env)
+    assert op.skill == "expert" and op.expert.meta.train.get("iterations") == 0   # the tiny one, not the shipped
+    shipped_iterations = SyntheticOperator.for_env(_with(expert_checkpoint=None), env).expert.meta.train["iterations"]
+    assert shipped_iterations > 0
+    by_name = SyntheticOperator.for_env(_with(expert_checkpoint="expert_{hand}"), env)
+    assert by_name.expert.meta.train["iterations"] == shipped_iterations
+    from lerobot_telecatch.daim.operator_profile import expert_candidates
+
+    assert expert_candidates("shadow", _with(expert_checkpoint=str(folder))) == [folder]
+
+
 def tiny_expert_folder(expert, root):
     from lerobot_telecatch.expert.checkpoint import ExpertPolicy, export_actor
 

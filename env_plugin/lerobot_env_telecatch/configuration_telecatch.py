@@ -62,6 +62,9 @@ class TelecatchEnvConfig(EnvConfig):
     # With an operator: append one JSON line per step to this file (what the env was sent, what it executed,
     # the operator's reference; lerobot_telecatch/daim/action_log.py). None = no log.
     action_log: str | None = None
+    # With a synthetic operator: a goal only the operator knows ("lift": raise the caught object to a seeded
+    # height; lerobot_telecatch/daim/intent.py); its goal and progress are in each step's info. None = none.
+    intent: str | None = None
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(
         default_factory=lambda: {
@@ -76,6 +79,9 @@ class TelecatchEnvConfig(EnvConfig):
         if self.action_log and not self.operator:
             raise ValueError(f"action_log={self.action_log!r} records the operator wrapper's steps: set an operator "
                              "too (e.g. --env.operator=novice)")
+        if self.intent and not self.operator:
+            raise ValueError(f"intent={self.intent!r} is the operator's goal: set an operator too "
+                             "(e.g. --env.operator=novice)")
         n_action, n_state = hand_sizes(self.hand)
         self.features.setdefault(ACTION, PolicyFeature(type=FeatureType.ACTION, shape=(n_action,)))
         self.features.setdefault("agent_pos", PolicyFeature(type=FeatureType.STATE, shape=(n_state,)))
@@ -116,4 +122,4 @@ class TelecatchEnvConfig(EnvConfig):
             return {}
         return {"operator": self.operator, "operator_seed": self.operator_seed,
                 "operator_drives": self.operator_drives, "operator_dynamics": self.operator_dynamics,
-                "action_log": self.action_log}
+                "action_log": self.action_log, "intent": self.intent}

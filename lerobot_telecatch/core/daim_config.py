@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-MIXERS = ("none", "teleop", "daim", "switch", "forward_diffuse")
+MIXERS = ("none", "teleop", "daim", "switch", "forward_diffuse", "handover")
 
 
 @dataclass
@@ -22,7 +22,13 @@ class DAIMConfig:
       ``daim`` Eqs. 11-14; ``switch`` a DexterityGen-style hard threshold (alpha jumps 0 -> 1 once the
       object is slow, u < ``switch_u``, and the step fraction k/K exceeds ``switch_step_fraction``);
       ``forward_diffuse`` Yoneda et al. 2023: diffuse the reference forward to ``forward_ratio`` of
-      the noise schedule, then let the policy denoise it (no blending afterwards).
+      the noise schedule, then let the policy denoise it (no blending afterwards);
+      ``handover`` (ours, beyond the paper): DAIM (Eqs. 11-14) while the object flies; once it is secure in
+      the hand (within ``secure_distance_m`` of the palm and slower than ``secure_speed_mps`` relative to it,
+      ``observation.object_relative``) the operator takes the arm (the first ``arm_dims`` action
+      dimensions: weight ``hold_arm_alpha``) and the fingers get DAIM's weight computed from the object's
+      speed *relative to the palm* (sigmoid(u0) ~ 0.73 for an object at rest in the hand), so an operator
+      carrying a caught object is not silenced by the object's own speed.
     """
 
     mixer: str = "daim"
@@ -34,6 +40,10 @@ class DAIMConfig:
     switch_u: float = 1.0            # switch: teleop takes over when u < switch_u (DAIM's alpha_max = 0.5 point)
     switch_step_fraction: float = 0.5  # switch: ... at steps with k / K > this fraction
     forward_ratio: float = 0.45      # forward_diffuse: fraction of the training noise schedule
+    secure_distance_m: float = 0.08  # handover: "secure" = object this close to the palm ...
+    secure_speed_mps: float = 0.3    # handover: ... and slower than this relative to it
+    hold_arm_alpha: float = 1.0      # handover: the operator's weight on the arm once the object is secure
+    arm_dims: int = 6                # handover: the first arm_dims action dimensions move the arm (base x..yaw)
 
     def __post_init__(self) -> None:
         if self.mixer not in MIXERS:
@@ -43,6 +53,10 @@ class DAIMConfig:
                 raise ValueError(f"{name}={getattr(self, name)} must be > 0 (a normalisation constant)")
         if not 0.0 < self.forward_ratio <= 1.0:
             raise ValueError(f"forward_ratio={self.forward_ratio}; expected a fraction in (0, 1]")
+        if not 0.0 <= self.hold_arm_alpha <= 1.0:
+            raise ValueError(f"hold_arm_alpha={self.hold_arm_alpha}; expected a weight in [0, 1]")
+        if self.arm_dims < 0:
+            raise ValueError(f"arm_dims={self.arm_dims}; expected a count >= 0")
         if not 0.0 <= self.switch_step_fraction <= 1.0:
             raise ValueError(f"switch_step_fraction={self.switch_step_fraction}; expected a fraction in [0, 1]")
 

@@ -11,6 +11,7 @@ POINT_CLOUD = "point_cloud"
 TELEOP_ACTION = "teleop_action"
 TELEOP_VALID = "teleop_valid"
 OBJECT_DYNAMICS = "object_dynamics"
+OBJECT_RELATIVE = "object_relative"
 
 # LeRobot batch / dataset keys
 OBS_STATE = "observation.state"
@@ -21,3 +22,4 @@ ACTION_IS_PAD = "action_is_pad"  # (B, horizon) bool: LeRobot's mask of the acti
 TELEOP_ACTION_KEY = "observation.teleop_action"     # (B, A) the operator's reference, env action space
 TELEOP_VALID_KEY = "observation.teleop_valid"       # (B, 1) 1 = fresh reference, 0 = none
 OBJECT_DYNAMICS_KEY = "observation.object_dynamics"  # (B, 6) object linear (m/s) + angular (rad/s) velocity
+OBJECT_RELATIVE_KEY = "observation.object_relative"  # (B, 4) object-palm distance (m) + relative velocity (m/s)

@@ -1,6 +1,7 @@
 """DAIM shared autonomy (paper Sec. "DAIM", Eqs. 11-14, Algorithm 2).
 
-- ``schedule``: alpha(k), alpha_max, u and every mixer's weights (the pure functions the hook runs);
+- ``schedule``: alpha(k), alpha_max, u and every mixer's weights (the pure functions the hook runs),
+  including ``handover`` (ours: DAIM in flight, the operator's arm once the object is secure);
   ``DAIMConfig`` (``core.daim_config``: the paper's defaults);
 - ``denoise_hook``: ``attach_daim(policy, DAIMConfig(mixer=...))`` puts a mixer inside any LeRobot
   diffusion-family policy's denoising loop (``diffusion``, ``dp3``, ``dp_u3r``);
@@ -13,6 +14,8 @@
   ``operator_profile``, its error and prediction models in ``operator_models``, its skills in
   ``operator_skills``);
 - ``teleoperators``: LeRobot ``Teleoperator`` types (imported lazily below, for LeRobot's factory);
+- ``agency``: how much the robot follows the operator (``ref_distance_flight`` / ``_hold``);
+  ``intent``: the intent benchmark (a goal only the operator knows, ``intent_error``);
 - ``eval_teleop`` / ``live``: ``telecatch eval-teleop`` and ``telecatch teleop``.
 """
 from .schedule import MIXERS, DAIMConfig, alpha_k, alpha_max, dynamic_factor, mix  # noqa: F401

@@ -19,6 +19,7 @@ Batch keys (what LeRobot's ``preprocess_observation`` makes of the wrapper's obs
   ``observation.teleop_action``  (B, A) the reference in the *env's* action space ([-1, 1] targets)
   ``observation.teleop_valid``   (B,) or (B, 1) 1 = fresh reference, 0 = none (silent glove)
   ``observation.object_dynamics`` (B, 6) object linear (m/s) and angular (rad/s) velocity, world frame
+  ``observation.object_relative`` (B, 4) object-palm distance (m), relative velocity (m/s) (``handover`` only)
 The reference is mapped into the policy's normalised action space by ``action_normalizer`` (built
 from the policy's preprocessor stats with ``action_normalizer_from_processor``).
 """
@@ -34,8 +35,8 @@ from torch import Tensor
 
 from ..core.daim_config import register_denoise_hook
 from ..core.keys import ACTION as ACTION_KEY
-from ..core.keys import OBJECT_DYNAMICS_KEY, TELEOP_ACTION_KEY, TELEOP_VALID_KEY
-from .schedule import DAIMConfig, dynamics_gains, mix, mixer_weights
+from ..core.keys import OBJECT_DYNAMICS_KEY, OBJECT_RELATIVE_KEY, TELEOP_ACTION_KEY, TELEOP_VALID_KEY
+from .schedule import DAIMConfig, dynamics_gains, handover_gains, handover_weights, mix, mixer_weights
 
 _log = logging.getLogger(__name__)
 
@@ -47,8 +48,9 @@ class MixContext:
 
     x_ref: Tensor        # (B, 1, A) reference in the policy's normalised action space (broadcast over the horizon)
     valid: list[bool]    # B: this element has a usable reference
-    a_max: list[float]   # B: DAIM's alpha_max (Eq. 13) from this chunk's object dynamics
+    a_max: list[float]   # B: DAIM's alpha_max (Eq. 13) from this chunk's object dynamics (handover: the fingers')
     u: list[float]       # B: dynamic factor (Eq. 14)
+    a_arm: list[float] | None = None  # B: handover only, the arm's alpha_max
 
 
 class MixingScheduler:
@@ -91,11 +93,22 @@ class MixingScheduler:
         ctx = self.context
         if ctx is not None:
             w = self._weights = self.weights()  # every step's weight at once, so each step costs one lerp
-            self._any_weight = self.cfg.mixer != "forward_diffuse" and any(x > 0 for col in w for x in col)
-            if self._any_weight:
-                self._step_weights = (w[0] if len(ctx.valid) == 1 else list(
-                    ctx.x_ref.new_tensor(w).T[:, :, None, None].unbind(0)))
+            if ctx.a_arm is not None:  # handover: a weight per action dimension
+                self._plan_per_dimension(ctx)
+            else:
+                self._any_weight = self.cfg.mixer != "forward_diffuse" and any(x > 0 for col in w for x in col)
+                if self._any_weight:
+                    self._step_weights = (w[0] if len(ctx.valid) == 1 else list(
+                        ctx.x_ref.new_tensor(w).T[:, :, None, None].unbind(0)))
         self._plan_forward_diffusion()
+
+    def _plan_per_dimension(self, ctx: MixContext) -> None:
+        """handover: the K weights as (B, 1, A) tensors (arm and finger dimensions differ), built at once."""
+        n_actions = ctx.x_ref.shape[-1]
+        w = handover_weights(self.n_steps, ctx.valid, ctx.a_arm, ctx.a_max, self.cfg.arm_dims, n_actions)  # B x K x A
+        self._any_weight = any(x > 0 for elem in w for row in elem for x in row)
+        if self._any_weight:
+            self._step_weights = list(ctx.x_ref.new_tensor(w).transpose(0, 1)[:, :, None, :].unbind(0))
 
     def _plan_forward_diffusion(self) -> None:
         """forward_diffuse: after the step that reaches the first timestep <= ratio * T, replace the
@@ -275,14 +288,22 @@ class DAIMHandle:
         x_ref = self.action_normalizer(ref)[:, None, :]       # (B, 1, A)
         if OBJECT_DYNAMICS_KEY in batch:
             rows = _rows(batch[OBJECT_DYNAMICS_KEY], len(valid))  # B x 6: v (m/s), w (rad/s); NaN = unknown
-        elif self.cfg.mixer in ("daim", "switch"):
+        elif self.cfg.mixer in ("daim", "switch", "handover"):
             raise KeyError(f"the {self.cfg.mixer!r} mixer needs the object's velocity under {OBJECT_DYNAMICS_KEY!r} "
                            "(operator_env.OperatorWrapper adds it; operator_dynamics='estimate' when the state is "
                            "not privileged)")
         else:
             rows = [(0.0,) * 6] * len(valid)
         gains = [dynamics_gains(row, self.cfg) for row in rows]  # (u, alpha_max): Eqs. 14, 13
-        return MixContext(x_ref=x_ref, valid=valid, a_max=[g[1] for g in gains], u=[g[0] for g in gains])
+        ctx = MixContext(x_ref=x_ref, valid=valid, a_max=[g[1] for g in gains], u=[g[0] for g in gains])
+        if self.cfg.mixer == "handover":
+            if OBJECT_RELATIVE_KEY not in batch:
+                raise KeyError(f"the 'handover' mixer needs the object's motion relative to the palm under "
+                               f"{OBJECT_RELATIVE_KEY!r} (operator_env.OperatorWrapper adds it)")
+            relative = _rows(batch[OBJECT_RELATIVE_KEY], len(valid))  # B x 4: distance (m), relative velocity (m/s)
+            arm_hand = [handover_gains(d, r, self.cfg) for d, r in zip(rows, relative)]
+            ctx.a_arm, ctx.a_max = [g[0] for g in arm_hand], [g[1] for g in arm_hand]
+        return ctx
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict, noise: Tensor | None = None, **kwargs) -> Tensor:

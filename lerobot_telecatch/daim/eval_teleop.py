@@ -10,8 +10,12 @@ Methods evaluated per object x ``trials`` seeded episodes (the same env seeds fo
   ``<mixer>:<name>``       the checkpoint with the operator's reference mixed in by ``<mixer>``
                            (``daim`` = Tele-Catch; ``switch``, ``forward_diffuse``, ``teleop`` baselines);
   ``daim:<name>:bv=..``    DAIM with swept beta_v / beta_w.
-Outputs in ``out``: ``results.json`` (every rate with counts and Wilson 95% CI), ``results.md``
-(the paper's layout: one row per method, one column per object, then the mean), ``results.png``.
+Every method also gets the agency metrics of ``agency.py`` (how far the executed action is from the
+operator's reference in flight and in the hold; with ``--intent=lift`` how far from the operator's goal
+the episode ends). Outputs in ``out``: ``results.json`` (every rate with counts and Wilson 95% CI, the
+agency means), ``results.md`` (the paper's layout: one row per method, one column per object, then the
+mean; then the agency table), ``results.png``, ``pareto.png`` (success against ``ref_distance_hold`` and
+``intent_error``) and ``episodes.jsonl`` (one line per episode and method).
 """
 from __future__ import annotations
 
@@ -25,6 +29,9 @@ import numpy as np
 
 from ..core import episode
 from ..core.daim_config import DAIMConfig
+from ..core.keys import AGENT_POS, TELEOP_ACTION, TELEOP_VALID
+from .agency import episode_agency, summarise
+from .intent import get_intent, intent_error
 from ..policies.runtime import LoadedPolicy, LookaheadPlan, load_policy, plan_ahead, policy_step, start_episode
 
 _log = logging.getLogger(__name__)
@@ -39,7 +46,8 @@ class EvalTeleopConfig:
     operator: str = "novice"
     operator_seed: int = 0
     launch_mode: str = "throw"
-    episode_length: int = 50
+    episode_length: int | None = None      # None: the env's 50, or the intent's episode_steps (75)
+    intent: str | None = None              # "lift": the operator pursues a goal only it knows (intent.py)
     # checkpoints: name -> pretrained path (a LeRobot policy dir: diffusion, dp3 or dp_u3r)
     policies: dict[str, str] = field(default_factory=dict)
     mixers: list[str] = field(default_factory=lambda: ["daim"])
@@ -102,12 +110,20 @@ def build_methods(cfg: EvalTeleopConfig) -> list[Method]:
     return methods
 
 
+def episode_steps(cfg: EvalTeleopConfig) -> int | None:
+    """The episode length: ``episode_length``, else the intent's, else the env's default (None)."""
+    if cfg.episode_length is not None:
+        return cfg.episode_length
+    spec = get_intent(cfg.intent)
+    return spec.episode_steps if spec is not None else None
+
+
 def make_env(cfg: EvalTeleopConfig, obj: str, drives: bool, point_cloud: bool, render: bool = False):
     from .operator_env import make_teleop_env
 
     return make_teleop_env(operator=cfg.operator, operator_seed=cfg.operator_seed, operator_drives=drives,
                            hand=cfg.hand, object=obj, launch_mode=cfg.launch_mode,
-                           episode_steps=cfg.episode_length, point_cloud=point_cloud,
+                           episode_steps=episode_steps(cfg), point_cloud=point_cloud, intent=cfg.intent,
                            render_mode="rgb_array" if render else None)
 
 
@@ -143,32 +159,73 @@ def driver(env, seed: int, lp: LoadedPolicy | None, baseline=None, delay_ticks: 
     return (lambda obs, step: np.zeros(n_actions)), None
 
 
-def alpha_trace(lp: LoadedPolicy | None, alphas: list[float]):
-    """An ``on_step`` hook appending the DAIM weight of each step's last chunk (None: no mixer attached)."""
-    handle = getattr(lp.policy, "_daim_handle", None) if lp is not None else None
-    if handle is None:
-        return None
+class StepTrace:
+    """An ``on_step`` hook keeping what the agency metrics need per step: the executed action and the
+    reference (env action space), the reference's validity, contact / hold flags, the base height, and the
+    DAIM weight of the step's chunk (when a mixer is attached to ``lp``)."""
 
-    def on_step(*_):
-        if handle.last_alpha is not None:
-            alphas.append(float(handle.last_alpha[0]))
+    def __init__(self, lp: LoadedPolicy | None):
+        self.handle = getattr(lp.policy, "_daim_handle", None) if lp is not None else None
+        self.executed, self.reference, self.valid, self.contact, self.holding = [], [], [], [], []
+        self.base_z: list[float] = []   # base height in the observation each action was taken in (m)
+        self.alphas: list[float] = []
+        self.goal: float | None = None
 
-    return on_step
+    def __call__(self, obs, action, reward, terminated, truncated, info) -> None:
+        ref = np.asarray(obs[TELEOP_ACTION], dtype=np.float64)
+        drove = bool(info.get("teleop_drove", False))
+        self.executed.append(ref if drove else np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0))
+        self.reference.append(ref)
+        self.valid.append(bool(np.asarray(obs[TELEOP_VALID]).reshape(-1)[0] > 0.5))
+        self.contact.append(bool(info.get("in_contact", False)))
+        self.holding.append(bool(info.get("holding", False)))
+        self.base_z.append(float(np.asarray(obs[AGENT_POS]).reshape(-1)[2]))
+        self.goal = info.get("intent_goal", self.goal)
+        if self.handle is not None and self.handle.last_alpha is not None:
+            self.alphas.append(float(self.handle.last_alpha[0]))
+
+    def metrics(self, normalize, last_obs: dict, intent_last_steps: int | None) -> dict:
+        """Agency of the episode (``agency.episode_agency`` in the space ``normalize`` maps actions to), the
+        intent error when the episode had a goal, and the mean DAIM weight."""
+        out = episode_agency(normalize(np.array(self.executed)), normalize(np.array(self.reference)), self.valid,
+                             self.contact, self.holding)
+        if self.goal is not None and intent_last_steps:
+            z = self.base_z[1:] + [float(np.asarray(last_obs[AGENT_POS]).reshape(-1)[2])]  # after each step
+            out["intent_error"] = intent_error(z, self.goal, intent_last_steps)
+        out["mean_alpha"] = float(np.mean(self.alphas)) if self.alphas else None
+        return out
 
 
 def run_episode(env, seed: int, lp: LoadedPolicy | None, baseline=None, record: bool = False,
-                delay_ticks: int = 0) -> dict:
-    """One seeded episode (``driver`` says who acts). ``record``: the rendered frames under ``frames``.
+                delay_ticks: int = 0, normalize=None) -> dict:
+    """One seeded episode (``driver`` says who acts) with its agency metrics (actions mapped by
+    ``normalize``, default the identity). ``record``: the rendered frames under ``frames``.
     ``delay_ticks=1``: the policy's actions follow ``LookaheadPlan`` (the live loop's async schedule)."""
     if delay_ticks not in (0, 1):
         raise ValueError(f"delay_ticks must be 0 or 1, got {delay_ticks!r}")
     act, on_reset = driver(env, seed, lp, baseline, delay_ticks)
-    alphas: list[float] = []
-    ep = episode.run_episode(env, seed, act, on_reset=on_reset, on_step=alpha_trace(lp, alphas), record=record)
-    out = {"success": ep.success, "dropped": ep.dropped, "mean_alpha": float(np.mean(alphas)) if alphas else None}
+    trace = StepTrace(lp)
+    ep = episode.run_episode(env, seed, act, on_reset=on_reset, on_step=trace, record=record)
+    spec = getattr(env, "intent", None)
+    out = {"seed": seed, "success": ep.success, "dropped": ep.dropped,
+           **trace.metrics(normalize or (lambda x: x), ep.last_obs, spec.last_steps if spec is not None else None)}
     if record:
         out["frames"] = ep.frames
     return out
+
+
+def agency_space(loaded: dict[str, LoadedPolicy]):
+    """The action space the agency metrics are measured in: the first policy's normalised action space (for
+    every method, so that rows compare), else the env's [-1, 1] targets. Returns (name, normalize)."""
+    from .denoise_hook import action_normalizer_from_processor
+
+    for name, lp in loaded.items():
+        affine = action_normalizer_from_processor(lp.preprocessor)
+        import torch
+
+        return f"normalised action space of policy {name!r}", (
+            lambda x: affine(torch.as_tensor(x, dtype=torch.float32)).double().numpy())
+    return "env action space ([-1, 1] targets)", (lambda x: x)
 
 
 def evaluate(cfg: EvalTeleopConfig) -> dict:
@@ -183,14 +240,15 @@ def evaluate(cfg: EvalTeleopConfig) -> dict:
         raise ValueError(f"policy_delay_ticks must be 0 or 1, got {cfg.policy_delay_ticks!r}")
     n_action_steps = 2 if cfg.policy_delay_ticks else cfg.n_action_steps  # the delayed schedule re-plans every tick
     loaded = {n: load_policy(p, cfg.device, n_action_steps, name=n) for n, p in cfg.policies.items()}
-    results: dict = {"config": {k: v for k, v in vars(cfg).items()}, "methods": {}}
+    space, normalize = agency_space(loaded)
+    results: dict = {"config": {k: v for k, v in vars(cfg).items()}, "agency_space": space, "methods": {}}
     methods = build_methods(cfg)
     bar = tqdm(total=len(methods) * len(objects) * cfg.trials, desc="eval-teleop", disable=not cfg.progress)
     for method in methods:
         lp = loaded.get(method.policy) if method.policy else None
         if lp is not None:
             attach_daim(lp.policy, method.daim, preprocessor=lp.preprocessor)
-        per_obj = {}
+        per_obj, episodes = {}, []
         t0 = time.perf_counter()
         bar.set_postfix_str(method.label)
         for oi, obj in enumerate(objects):
@@ -199,15 +257,16 @@ def evaluate(cfg: EvalTeleopConfig) -> dict:
             baseline = baseline_policy(method.baseline, env) if method.baseline else None
             outcomes = []
             for k in range(cfg.trials):
-                outcomes.append(run_episode(env, episode_seed(cfg, oi, k), lp, baseline,
-                                            delay_ticks=cfg.policy_delay_ticks))
+                outcomes.append({"object": obj, **run_episode(env, episode_seed(cfg, oi, k), lp, baseline,
+                                                              delay_ticks=cfg.policy_delay_ticks, normalize=normalize)})
                 bar.update()
             env.close()
-            wins = sum(o["success"] for o in outcomes)
-            per_obj[obj] = Rate(wins, len(outcomes)).as_dict()
+            per_obj[obj] = Rate(sum(o["success"] for o in outcomes), len(outcomes)).as_dict()
+            episodes += outcomes
         total = Rate(sum(r["successes"] for r in per_obj.values()), sum(r["trials"] for r in per_obj.values()))
-        results["methods"][method.label] = {"objects": per_obj, "mean": total.as_dict(),
+        results["methods"][method.label] = {"objects": per_obj, "mean": total.as_dict(), "agency": summarise(episodes),
                                             "seconds": round(time.perf_counter() - t0, 1)}
+        results.setdefault("episodes", {})[method.label] = episodes
         _log.info("%s: %s", method.label, total.fmt())
     bar.close()
     return results
@@ -225,6 +284,27 @@ def markdown_table(results: dict) -> str:
         mean = m["mean"]
         lines.append(f"| {label} | " + " | ".join(cells) + f" | {100 * mean['rate']:.1f} "
                      f"[{100 * mean['ci95_low']:.1f}, {100 * mean['ci95_high']:.1f}] ({mean['successes']}/{mean['trials']}) |")
+    return "\n".join(lines) + "\n"
+
+
+def _fmt(cell: dict, scale: float = 1.0, digits: int = 3) -> str:
+    return "-" if not cell["n"] else f"{scale * cell['mean']:.{digits}f} ({cell['n']})"
+
+
+def agency_table(results: dict) -> str:
+    """Success next to the agency means (each with the number of episodes it averages)."""
+    methods = results["methods"]
+    with_intent = any("intent_error" in m.get("agency", {}) for m in methods.values())
+    head = "| method | success [95% CI] | ref_distance_flight | ref_distance_hold |" + (
+        " intent_error (mm, successes) |" if with_intent else "")
+    lines = [head, "|" + "---|" * (4 + with_intent)]
+    for label, m in methods.items():
+        a, mean = m["agency"], m["mean"]
+        row = (f"| {label} | {100 * mean['rate']:.1f} [{100 * mean['ci95_low']:.1f}, {100 * mean['ci95_high']:.1f}] "
+               f"| {_fmt(a['ref_distance_flight'])} | {_fmt(a['ref_distance_hold'])} |")
+        if with_intent:
+            row += f" {_fmt(a['intent_error'], 1000.0, 1)} |" if "intent_error" in a else " - |"
+        lines.append(row)
     return "\n".join(lines) + "\n"
 
 
@@ -249,21 +329,35 @@ def plot(results: dict, path: Path) -> None:
 
 
 def run(cfg: EvalTeleopConfig) -> int:
+    from ..viz.pareto import pareto_plot
+
     logging.basicConfig(level=logging.INFO)
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     results = evaluate(cfg)
+    episodes = results.pop("episodes", {})
+    with open(out / "episodes.jsonl", "w") as f:
+        for label, rows in episodes.items():
+            for row in rows:
+                f.write(json.dumps({"method": label, **row}, default=str) + "\n")
     (out / "results.json").write_text(json.dumps(results, indent=2, default=str))
     table = markdown_table(results)
     header = (f"# Teleoperation success ({cfg.hand}, operator `{cfg.operator}`, {cfg.trials} trials per object, "
-              f"launch `{cfg.launch_mode}`)\n\nCells: success rate (%). Mean: pooled over objects, Wilson 95% CI.\n\n")
+              f"launch `{cfg.launch_mode}`{f', intent `{cfg.intent}`' if cfg.intent else ''})\n\n"
+              "Cells: success rate (%). Mean: pooled over objects, Wilson 95% CI.\n\n")
     if cfg.policy_delay_ticks:
         header += ("Policies act one tick late (`policy_delay_ticks=1`: the chunk planned on a tick's observation "
                    "drives the next tick, as in the live loop's async inference).\n\n")
-    (out / "results.md").write_text(header + table)
+    agency = (f"\n## How much the robot follows the operator\n\nDistances: mean per-step L2 between the executed "
+              f"action and the operator's reference, in the {results['agency_space']} (mean over episodes, "
+              "their number in brackets); flight = before the first hand contact, hold = after the first step "
+              "the object is held. intent_error: mean |base height - goal| over the last steps of successful "
+              "episodes.\n\n" + agency_table(results))
+    (out / "results.md").write_text(header + table + agency)
     if cfg.plot and results["methods"]:
         plot(results, out / "results.png")
-    print(table)
+        pareto_plot(results, out / "pareto.png", title=f"{cfg.hand}, operator {cfg.operator}")
+    print(table + agency)
     return 0
 
 

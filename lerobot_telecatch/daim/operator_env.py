@@ -12,12 +12,17 @@ plugin discovery does it through ``lerobot_telecatch.plugins``), i.e. ``Telecatc
                        (``operator_dynamics="sim"``) or finite differences of the observed pose
                        (``"estimate"``, for a policy that is not given privileged state; NaN = unknown
                        until two poses were seen, which the DAIM hook maps to alpha = 0: the policy alone)
+  ``object_relative``  (4,) object-palm distance (m) and the object's velocity relative to the palm (m/s,
+                       finite differences of the observed object - palm position, NaN until two were seen):
+                       what the ``handover`` mixer reads to tell "secure in the hand" from "in flight"
 
 Operators: a synthetic profile name or JSON path (``novice``, ``expert``, ``ideal``), ``udp`` /
 ``udp:PORT`` (a live glove, protocol v1 on 127.0.0.1), ``replay:PATH`` (a recorded glove stream).
 With ``operator_drives=True`` the env executes the operator's reference instead of the policy's action
 (Tele-Pure through ``lerobot-eval``; the policy then only has to load). ``action_log=PATH`` appends one
 JSON line per step (``action_log.py``): what the env was sent, what it executed, and the reference.
+``intent=lift`` gives a synthetic operator a per-episode goal only it knows (``intent.py``); ``info`` then
+carries ``intent_goal`` (m) and ``intent_active`` (the operator believes the object secure and pursues it).
 """
 from __future__ import annotations
 
@@ -26,8 +31,10 @@ import numpy as np
 from lerobot_env_telecatch.configuration_telecatch import TELEOP_ENV_ID
 
 from ..core.geometry import quat_conj, quat_mul, rotation_vector
-from ..core.keys import ENV_STATE, OBJECT_DYNAMICS, TELEOP_ACTION, TELEOP_VALID
+from ..core.keys import ENV_STATE, OBJECT_DYNAMICS, OBJECT_RELATIVE, TELEOP_ACTION, TELEOP_VALID
 from .action_log import ActionLog
+from .intent import IntentFollower, get_intent
+from .operator_models import OBJ_POS, PALM_POS
 from .teleoperators import episode_seed, make_env_operator  # noqa: F401  (episode_seed: re-exported)
 
 TELEOP_ENTRY_POINT = "lerobot_telecatch.daim.operator_env:make_teleop_env"
@@ -70,6 +77,28 @@ class VelocityEstimator:
         return self.velocity.copy()
 
 
+class RelativeMotion:
+    """(4,) object-palm distance (m) and relative velocity (m/s) from successive object and palm positions
+    (finite differences, exponentially smoothed as ``VelocityEstimator``); velocity NaN until two were seen."""
+
+    def __init__(self, dt: float, smoothing: float = 0.5):
+        self.dt, self.smoothing = dt, smoothing
+        self.reset()
+
+    def reset(self) -> None:
+        self.prev: np.ndarray | None = None
+        self.velocity = np.full(3, np.nan)
+
+    def update(self, object_pos: np.ndarray, palm_pos: np.ndarray) -> np.ndarray:
+        rel = np.asarray(object_pos, float) - np.asarray(palm_pos, float)
+        if self.prev is not None:
+            raw = (rel - self.prev) / self.dt
+            self.velocity = raw if np.isnan(self.velocity).any() else (
+                self.smoothing * self.velocity + (1 - self.smoothing) * raw)
+        self.prev = rel
+        return np.concatenate([[np.linalg.norm(rel)], self.velocity])
+
+
 def make_operator(spec: str, env, seed: int = 0):
     """An object with ``reset(seed)`` and ``reference(observation) -> (action (A,) or None)``."""
     return make_env_operator(spec, env, seed=seed)
@@ -77,7 +106,7 @@ def make_operator(spec: str, env, seed: int = 0):
 
 class OperatorWrapper(gym.Wrapper):
     def __init__(self, env: gym.Env, operator: str, operator_seed: int = 0, operator_drives: bool = False,
-                 operator_dynamics: str = "sim", action_log: str | None = None):
+                 operator_dynamics: str = "sim", action_log: str | None = None, intent: str | None = None):
         super().__init__(env)
         if operator_dynamics not in DYNAMICS_SOURCES:
             raise ValueError(f"operator_dynamics={operator_dynamics!r}; expected one of {DYNAMICS_SOURCES}")
@@ -87,13 +116,20 @@ class OperatorWrapper(gym.Wrapper):
         self.operator_drives = operator_drives
         self.operator_dynamics = operator_dynamics
         self.operator = make_operator(operator, env, seed=operator_seed)
+        self.intent = get_intent(intent)
+        if self.intent is not None and not hasattr(self.operator, "set_intent"):
+            raise ValueError(f"intent={intent!r} needs a synthetic operator (a profile name or JSON path); "
+                             f"operator={operator!r} cannot be given a goal")
+        self._follower: IntentFollower | None = None
         n = base.n_actions
         spaces = dict(env.observation_space.spaces)
         spaces[TELEOP_ACTION] = gym.spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
         spaces[TELEOP_VALID] = gym.spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32)
         spaces[OBJECT_DYNAMICS] = gym.spaces.Box(-np.inf, np.inf, shape=(6,), dtype=np.float32)
+        spaces[OBJECT_RELATIVE] = gym.spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
         self.observation_space = gym.spaces.Dict(spaces)
         self.estimator = VelocityEstimator(1.0 / base.cfg.control_hz)
+        self.relative = RelativeMotion(1.0 / base.cfg.control_hz)
         self.action_log = ActionLog(action_log) if action_log else None
         self._reference = np.zeros(n, dtype=np.float32)
         self._valid = False
@@ -112,12 +148,17 @@ class OperatorWrapper(gym.Wrapper):
         out[TELEOP_ACTION] = self._reference.copy()
         out[TELEOP_VALID] = np.array([1.0 if self._valid else 0.0], dtype=np.float32)
         out[OBJECT_DYNAMICS] = dyn.astype(np.float32)
+        out[OBJECT_RELATIVE] = self.relative.update(env_state[OBJ_POS], env_state[PALM_POS]).astype(np.float32)
         return out
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         obs, info = self.env.reset(seed=seed, options=options)
         self.operator.reset(episode_seed(self.operator_seed, seed))
         self.estimator.reset()
+        self.relative.reset()
+        if self.intent is not None:
+            self._follower = IntentFollower(self.intent, self.intent.goal(seed), 1.0 / self.env.unwrapped.cfg.control_hz)
+            self.operator.set_intent(self._follower)
         if self.action_log is not None:
             self.action_log.new_episode(seed)
         return self._augment(obs), info
@@ -131,6 +172,9 @@ class OperatorWrapper(gym.Wrapper):
         info = dict(info)
         info["teleop_valid"] = self._valid
         info["teleop_drove"] = drove
+        if self._follower is not None:
+            info["intent_goal"] = self._follower.goal_m
+            info["intent_active"] = self._follower.active
         return self._augment(obs), reward, terminated, truncated, info
 
     @property
@@ -149,12 +193,12 @@ class OperatorWrapper(gym.Wrapper):
 
 
 def make_teleop_env(operator: str = "novice", operator_seed: int = 0, operator_drives: bool = False,
-                    operator_dynamics: str = "sim", action_log: str | None = None,
+                    operator_dynamics: str = "sim", action_log: str | None = None, intent: str | None = None,
                     **env_kwargs) -> OperatorWrapper:
     from lerobot_env_telecatch.catch_env import TelecatchEnv
 
     return OperatorWrapper(TelecatchEnv(**env_kwargs), operator, operator_seed, operator_drives,
-                           operator_dynamics, action_log)
+                           operator_dynamics, action_log, intent)
 
 
 register()

@@ -8,7 +8,7 @@ import json
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
-from ..core.resources import checkout_root, config_names, config_path
+from ..core.resources import checkout_root, config_names, config_path, package_file
 
 SKILLS = ("expert", "heuristic")
 
@@ -21,9 +21,9 @@ class OperatorProfile:
     name: str = "ideal"
     # the catching skill (see the module docstring)
     skill: str = "expert"               # "expert" | "heuristic"
-    # where the expert checkpoint is when none is passed and none is shipped (``{hand}`` is replaced;
-    # relative to the repository root, then the working directory)
-    expert_checkpoint: str | None = "runs/expert_{hand}/expert"
+    # the expert skill's checkpoint (``expert_candidates``): None = the shipped expert of the hand; else a
+    # path or a shipped checkpoint's name (``{hand}`` is replaced), which wins over the shipped default
+    expert_checkpoint: str | None = None
     skill_fallback: str = "heuristic"   # no expert for this hand: "heuristic" (logged) or "error"
     # perception and prediction
     reaction_delay_s: float = 0.0      # the operator sees the scene this late (and nothing before it)
@@ -119,17 +119,21 @@ def _load_expert(folder: Path):
 
 
 def expert_candidates(hand: str, profile: OperatorProfile) -> list[Path]:
-    """Where an expert for ``hand`` is looked for, in order: the shipped one
-    (``shipped_expert_dir(hand)``), then the profile's ``expert_checkpoint`` (a relative one from the
-    source checkout when the package runs from one, then from the working directory)."""
+    """Where the expert skill's checkpoint is looked for, in order. The profile's ``expert_checkpoint`` wins
+    when it names one (``{hand}`` replaced): an absolute path; a relative path from the source checkout
+    (when the package runs from one), then from the working directory; then a checkpoint shipped in the
+    package under that name (``lerobot_telecatch/checkpoints/<name>``, e.g. ``expert_{hand}_seed5``). A named
+    checkpoint that is missing is *not* replaced by the shipped default (the profile's ``skill_fallback``
+    applies). ``expert_checkpoint: null`` means the shipped expert of the hand (``shipped_expert_dir``)."""
     from lerobot_telecatch.expert.checkpoint import shipped_expert_dir
 
-    out = [shipped_expert_dir(hand)]
-    if profile.expert_checkpoint:
-        rel = Path(profile.expert_checkpoint.format(hand=hand))
-        roots = [r for r in [checkout_root()] if r is not None and r != Path.cwd()] + [Path.cwd()]
-        out += [rel] if rel.is_absolute() else [root / rel for root in roots]
-    return out
+    if not profile.expert_checkpoint:
+        return [shipped_expert_dir(hand)]
+    rel = Path(profile.expert_checkpoint.format(hand=hand))
+    if rel.is_absolute():
+        return [rel]
+    roots = [r for r in [checkout_root()] if r is not None and r != Path.cwd()] + [Path.cwd()]
+    return [root / rel for root in roots] + [package_file(f"checkpoints/{rel.as_posix()}")]
 
 
 def resolve_expert(hand: str, profile: OperatorProfile, expert=None):

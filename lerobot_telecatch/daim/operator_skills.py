@@ -137,6 +137,7 @@ class ExpertSkill:
         target = ctrl[:N_BASE].copy()
         target[:2] += e.pose_xy_m
         target[2] += e.pose_z_m
+        target[2] = self.intent_height(target[2])
         target[3:5] += e.orientation_rad
         gain = min(self.dt / max(p.wrist_time_constant_s, 1e-6), 1.0)
         step = (target - self.wrist) * gain
@@ -192,6 +193,7 @@ class HeuristicSkill:
                 self.t - (self.t_contact - p.cushion_lead_s), p.cushion_time_s)
         target[3:5] = e.orientation_rad
         target[4] += p.palm_pitch_rad
+        target[2] = self.intent_height(target[2])
         gain = min(self.dt / max(p.wrist_time_constant_s, 1e-6), 1.0)
         step = (target - self.wrist) * gain
         step[:3] = np.clip(step[:3], -p.max_wrist_speed_mps * self.dt, p.max_wrist_speed_mps * self.dt)

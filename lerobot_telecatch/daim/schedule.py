@@ -20,6 +20,11 @@ Equations (the paper's numbering):
 
 Unknown dynamics (NaN velocities, e.g. the finite-difference estimate before its second observation) give
 u = NaN, alpha_max = 0 and no switch: the policy alone.
+
+``handover`` (ours, ``DAIMConfig``): per action dimension. In flight, Eqs. 12-14 as DAIM for every
+dimension; once the object is secure (``is_secure``: near the palm, slow relative to it) the arm's
+alpha_max is ``hold_arm_alpha`` and the fingers' is Eq. 13 on u_rel = beta_v |v_obj - v_palm| / v0 +
+beta_w |w| / w0; both ramp over k as Eq. 12.
 """
 from __future__ import annotations
 
@@ -117,6 +122,37 @@ def mixer_weights(cfg: DAIMConfig, n_steps: int, valid: Sequence[bool], u: Seque
     if cfg.mixer == "switch":
         return [switch_schedule(n_steps, x, cfg) if v else [0.0] * n_steps for v, x in zip(valid, u)]
     return [alpha_schedule(n_steps, a) if v else [0.0] * n_steps for v, a in zip(valid, a_max)]  # daim
+
+
+def is_secure(relative: Sequence[float], cfg: DAIMConfig) -> bool:
+    """The object is secure in the hand: ``relative`` (4,) = object-palm distance (m) and relative velocity
+    (3,) (m/s; the wrapper's ``object_relative``) within ``secure_distance_m`` / ``secure_speed_mps``.
+    Unknown (NaN) is not secure."""
+    return bool(relative[0] < cfg.secure_distance_m and math.hypot(*relative[1:4]) < cfg.secure_speed_mps)
+
+
+def handover_gains(dynamics: Sequence[float], relative: Sequence[float], cfg: DAIMConfig) -> tuple[float, float]:
+    """(arm alpha_max, finger alpha_max) of ``handover`` for one element: DAIM's alpha_max for both while the
+    object is not secure; once it is, ``hold_arm_alpha`` and Eq. 13 on the relative speed."""
+    a_max = dynamics_gains(dynamics, cfg)[1]
+    if not is_secure(relative, cfg):
+        return a_max, a_max
+    u_rel = dynamic_factor(math.hypot(*relative[1:4]), math.hypot(*dynamics[-3:]), cfg)
+    return cfg.hold_arm_alpha, alpha_max_of_u(u_rel, cfg)
+
+
+def handover_weights(n_steps: int, valid: Sequence[bool], a_arm: Sequence[float], a_hand: Sequence[float],
+                     arm_dims: int, n_actions: int) -> list[list[list[float]]]:
+    """B x K x A: each element's weight per denoising step k = 1..K (Eq. 12's ramp) and action dimension (the
+    first ``arm_dims`` get the arm's alpha_max, the rest the fingers'); 0 where ``valid`` is False."""
+    ramps = cosine_ramps(n_steps)
+    n_arm = min(arm_dims, n_actions)
+    out = []
+    for v, arm, hand in zip(valid, a_arm, a_hand):
+        if not v:
+            arm = hand = 0.0
+        out.append([[arm * r] * n_arm + [hand * r] * (n_actions - n_arm) for r in ramps])
+    return out
 
 
 def step_weight(k: int, n_steps: int, lin_speed: float, ang_speed: float, cfg: DAIMConfig) -> float:

@@ -42,7 +42,8 @@ import logging
 
 import numpy as np
 
-from .operator_models import PALM_POS, EpisodeErrors, hand_pose_from_level
+from .intent import IntentFollower
+from .operator_models import OBJ_POS, OBJ_VEL, PALM_POS, EpisodeErrors, hand_pose_from_level
 from .operator_profile import OperatorProfile, expert_candidates, load_profile, resolve_expert
 from .operator_skills import ExpertObservation, ExpertSkill, HeuristicSkill
 from .retarget import N_BASE, N_HUMAN, HumanCalibration, Retargeter, WristPose
@@ -152,6 +153,24 @@ class SyntheticOperator(ExpertSkill, HeuristicSkill):
         self.finger_intent = np.zeros(N_HUMAN)            # the finger pose played this tick (before grip)
         self.perceived: np.ndarray | None = None          # the object state (13,) the operator believes now
         self.last_action: np.ndarray | None = None
+        self.pursuit: IntentFollower | None = None        # this episode's goal (``set_intent``), if any
+
+    def set_intent(self, follower: IntentFollower | None) -> None:
+        """Pursue ``follower``'s goal this episode (``intent.py``; call after ``reset``; None: no intent)."""
+        self.pursuit = follower
+
+    def intent_height(self, commanded_z: float) -> float:
+        """The wrist height target after the intent: ``commanded_z`` (the skill's) until the operator believes
+        the object secure, then the intent's ramp to the goal. The belief is judged on the scene of
+        ``reaction_delay_s`` ago: the object's position and velocity against the palm's at that moment (no
+        ballistic prediction: a held object does not fly)."""
+        if self.pursuit is None:
+            return commanded_z
+        i = max(self.tick - int(round(self.profile.reaction_delay_s / self.dt)), 0)
+        seen, before = self.history[i], self.history[max(i - 1, 0)]
+        palm_vel = (seen[PALM_POS] - before[PALM_POS]) / self.dt
+        self.pursuit.update(seen[OBJ_POS], seen[OBJ_VEL], seen[PALM_POS], palm_vel)
+        return self.pursuit.wrist_height(commanded_z)
 
     # ---- one control tick
     def act(self, observation: dict) -> np.ndarray:

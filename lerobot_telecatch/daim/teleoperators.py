@@ -75,6 +75,9 @@ class SyntheticReference:
     def reference(self, observation: dict) -> np.ndarray:
         return self.operator.act(observation)
 
+    def set_intent(self, follower) -> None:
+        self.operator.set_intent(follower)
+
 
 class UDPReference:
     def __init__(self, env, port: int = DEFAULT_PORT, host: str = DEFAULT_HOST, timeout_s: float = 0.1):

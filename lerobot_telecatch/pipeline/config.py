@@ -46,7 +46,9 @@ class EvalStage:
     seed: int = 0
     operators: list[str] = field(default_factory=lambda: ["novice"])
     operator_seed: int = 0
-    mixers: list[str] = field(default_factory=lambda: ["daim"])  # daim | switch | forward_diffuse | teleop
+    mixers: list[str] = field(default_factory=lambda: ["daim"])  # daim | switch | forward_diffuse | teleop | handover
+    intent: str | None = None        # "lift": one more run per operator where the operator also pursues a goal
+                                     # only it knows (daim/intent.py); its table and Pareto plot in the report
     beta_v_sweep: list[float] = field(default_factory=list)    # the paper: [1, 10, 20]
     beta_w_sweep: list[float] = field(default_factory=list)    # the paper: [0.05, 0.1, 0.15]
     n_action_steps: int | None = 1   # actions executed per chunk at evaluation: 1 = re-plan every tick

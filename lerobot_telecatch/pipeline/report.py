@@ -103,15 +103,23 @@ def render_report(ctx: dict) -> str:
         for key, res in h.get("teleop_results", {}).items():
             operator, split = key.rsplit("_", 1)
             paper = paper_numbers.SUCCESS_BY_OBJECT if split == "seen" and hand == "shadow" else None
-            title = {"seen": "Table 1 (success rate, %)", "unseen": "Unseen objects (success rate, %)"}[split]
+            title = {"seen": "Table 1 (success rate, %)", "unseen": "Unseen objects (success rate, %)",
+                     "intent": "Intent benchmark (success rate, %; the operator also lifts to a goal)"}[split]
             lines += [f"### {title}: operator `{operator}`", "", success_table(res, paper)]
             for label in (m[len("Tele-Catch("):-1] for m in res["methods"] if m.startswith("Tele-Catch(")):
                 line = gain_line(res, label)
                 if line:
                     lines += [line, ""]
-            png = h["teleop"][key].get("png")
-            if png and Path(png).exists():
-                lines += [f"![{key}]({_rel(png, base)})", ""]
+            if any("agency" in m for m in res["methods"].values()):
+                from ..daim.eval_teleop import agency_table
+
+                lines += [f"How much the robot follows the operator (`{operator}`; distances in the "
+                          f"{res.get('agency_space', 'action space')}; flight = before the first contact, hold = "
+                          "after the first held step):", "", agency_table(res)]
+            for kind in ("png", "pareto"):
+                png = h["teleop"][key].get(kind)
+                if png and Path(png).exists():
+                    lines += [f"![{key} {kind}]({_rel(png, base)})", ""]
         if h.get("mse"):
             lines += ["### Table 2: noise-prediction MSE on the validation split", "", mse_table(h["mse"])]
         fig = ctx["figures"].get(hand, {})

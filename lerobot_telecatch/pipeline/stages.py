@@ -153,7 +153,7 @@ def eval_objects(cfg: PipelineConfig) -> list[str]:
 
 
 def teleop_config(cfg: PipelineConfig, hand: str, operator: str, trained: dict, objects: list[str], out: Path,
-                  sweeps: bool):
+                  sweeps: bool, intent: str | None = None):
     from ..daim.eval_teleop import EvalTeleopConfig
 
     e = cfg.evaluate
@@ -162,7 +162,7 @@ def teleop_config(cfg: PipelineConfig, hand: str, operator: str, trained: dict, 
                             policies={policy_label(n): t["path"] for n, t in trained.items()}, mixers=list(e.mixers),
                             beta_v_sweep=list(e.beta_v_sweep) if sweeps else [],
                             beta_w_sweep=list(e.beta_w_sweep) if sweeps else [],
-                            n_action_steps=e.n_action_steps, out=str(out), progress=cfg.progress)
+                            n_action_steps=e.n_action_steps, intent=intent, out=str(out), progress=cfg.progress)
 
 
 def teleop(cfg: PipelineConfig, hand: str, folder: Path, trained: dict) -> dict:
@@ -171,14 +171,16 @@ def teleop(cfg: PipelineConfig, hand: str, folder: Path, trained: dict) -> dict:
 
     outputs = {}
     for operator in cfg.evaluate.operators:
-        runs = {"seen": (eval_objects(cfg), True)}
+        runs = {"seen": (eval_objects(cfg), True, None)}
         if cfg.evaluate.unseen_objects:
-            runs["unseen"] = (resolve_objects(cfg.evaluate.unseen_objects), False)
-        for split, (objects, sweeps) in runs.items():
+            runs["unseen"] = (resolve_objects(cfg.evaluate.unseen_objects), False, None)
+        if cfg.evaluate.intent:  # the intent benchmark: the same objects, the operator also pursues a goal
+            runs["intent"] = (eval_objects(cfg), False, cfg.evaluate.intent)
+        for split, (objects, sweeps, intent) in runs.items():
             out = folder / "teleop" / f"{operator}_{split}"
-            run_teleop(teleop_config(cfg, hand, operator, trained, objects, out, sweeps))
+            run_teleop(teleop_config(cfg, hand, operator, trained, objects, out, sweeps, intent))
             outputs[f"{operator}_{split}"] = {"json": str(out / "results.json"), "md": str(out / "results.md"),
-                                              "png": str(out / "results.png")}
+                                              "png": str(out / "results.png"), "pareto": str(out / "pareto.png")}
     return outputs
 
 

@@ -11,7 +11,7 @@ Robot observation keys (``get_observation``), with their dataset columns:
   ``state``              -> ``observation.state``              (S,) base + hand joint positions
   ``environment_state``  -> ``observation.environment_state``  (31,) object pose / velocities, palm, tips
   ``point_cloud``        -> ``observation.point_cloud``        (1300, 3) world frame, m (if point_cloud)
-  ``teleop_action`` / ``teleop_valid`` / ``object_dynamics`` (with an operator: DAIM's reference,
+  ``teleop_action`` / ``teleop_valid`` / ``object_dynamics`` / ``object_relative`` (with an operator: DAIM's reference,
                             exactly as ``lerobot-eval --env.operator=...`` gives it)
 and per frame, from the step the frame's action took: ``next.reward``, ``next.success``, ``next.done``,
 ``episode_split`` (0), as the collector writes them.
@@ -45,10 +45,11 @@ class ArrayFeature(tuple):
 OUTCOME_COLUMNS = ("next.reward", "next.success", "next.done", "episode_split")
 # robot observation key -> the env observation key it carries
 ENV_KEYS = {"state": K.AGENT_POS, "environment_state": K.ENV_STATE, "point_cloud": K.POINT_CLOUD,
-            K.TELEOP_ACTION: K.TELEOP_ACTION, K.TELEOP_VALID: K.TELEOP_VALID, K.OBJECT_DYNAMICS: K.OBJECT_DYNAMICS}
+            K.TELEOP_ACTION: K.TELEOP_ACTION, K.TELEOP_VALID: K.TELEOP_VALID, K.OBJECT_DYNAMICS: K.OBJECT_DYNAMICS,
+            K.OBJECT_RELATIVE: K.OBJECT_RELATIVE}
 DATASET_KEYS = {"state": K.OBS_STATE, "environment_state": K.OBS_ENV_STATE, "point_cloud": K.OBS_POINT_CLOUD,
                 K.TELEOP_ACTION: K.TELEOP_ACTION_KEY, K.TELEOP_VALID: K.TELEOP_VALID_KEY,
-                K.OBJECT_DYNAMICS: K.OBJECT_DYNAMICS_KEY}
+                K.OBJECT_DYNAMICS: K.OBJECT_DYNAMICS_KEY, K.OBJECT_RELATIVE: K.OBJECT_RELATIVE_KEY}
 
 
 @lru_cache(maxsize=8)
@@ -79,6 +80,8 @@ def observation_features(hand: str, point_cloud: bool, operator: bool) -> dict[s
         feats[K.TELEOP_VALID] = ArrayFeature((1,), {"dtype": "float32", "shape": (1,), "names": None})
         feats[K.OBJECT_DYNAMICS] = ArrayFeature((6,), {"dtype": "float32", "shape": (6,), "names": [
             f"object_{kind}_vel_{a}" for kind in ("lin", "ang") for a in "xyz"]})
+        feats[K.OBJECT_RELATIVE] = ArrayFeature((4,), {"dtype": "float32", "shape": (4,), "names": [
+            "object_palm_distance", *(f"object_rel_vel_{a}" for a in "xyz")]})
     return feats
 
 

@@ -1,0 +1,53 @@
+"""The Pareto picture of shared autonomy: success against how far the robot strays from the operator.
+
+One point per method of an ``eval-teleop`` result: x = ``ref_distance_hold`` (left = the robot follows the
+operator once the object is held), and, with an intent, a second panel with x = ``intent_error``
+(left = it ends where the operator wanted); y = success with its Wilson 95% interval (up = it catches).
+The corner up and left is where shared autonomy should sit.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+
+def pareto_points(results: dict, metric: str) -> list[tuple[str, float, float, float, float]]:
+    """(label, x, success, ci_low, ci_high) of every method with a finite ``metric`` mean (success in %)."""
+    points = []
+    for label, m in results["methods"].items():
+        cell = m.get("agency", {}).get(metric)
+        if not cell or not cell["n"] or not math.isfinite(cell["mean"]):
+            continue
+        mean = m["mean"]
+        points.append((label, cell["mean"], 100 * mean["rate"], 100 * mean["ci95_low"], 100 * mean["ci95_high"]))
+    return points
+
+
+def pareto_plot(results: dict, path: Path, title: str = "") -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = [("ref_distance_hold", "ref_distance_hold (normalised action units)", 1.0)]
+    if any("intent_error" in m.get("agency", {}) for m in results["methods"].values()):
+        panels.append(("intent_error", "intent_error on successful episodes (mm)", 1000.0))
+    fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4.5), squeeze=False)
+    for ax, (metric, xlabel, scale) in zip(axes[0], panels):
+        for i, (label, x, y, lo, hi) in enumerate(pareto_points(results, metric)):
+            color = f"C{i % 10}"
+            ax.errorbar([scale * x], [y], yerr=[[y - lo], [hi - y]], fmt="o", color=color, capsize=3)
+            ax.annotate(label, (scale * x, y), textcoords="offset points", xytext=(5, 4), fontsize=7, color=color)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("success (%) with 95% CI")
+        ax.set_ylim(0, 100)
+        ax.set_xlim(left=0)
+        ax.grid(alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+__all__ = ["pareto_plot", "pareto_points"]

@@ -75,15 +75,22 @@ def wrapper():
 
 
 def test_wrapper_relative_motion_and_intent_info(wrapper):
+    """object_relative: the object's distance to the palm and its velocity in the palm's frame, recomputed
+    here from the sim's palm axes and the observed positions."""
+    base = wrapper.unwrapped
+
+    def local(obs):
+        st = obs["environment_state"].astype(np.float64)
+        rot = base.data.site_xmat[base.idx.palm_site].reshape(3, 3)
+        return rot.T @ (st[0:3] - st[13:16])
+
     obs, _ = wrapper.reset(seed=4)
-    rel0 = obs["object_relative"]
-    env_state = obs["environment_state"].astype(np.float64)
-    assert rel0[0] == pytest.approx(np.linalg.norm(env_state[0:3] - env_state[13:16]), rel=1e-5)
-    assert np.isnan(rel0[1:]).all()                                        # one position seen: unknown
-    prev = env_state[0:3] - env_state[13:16]
-    obs, _, _, _, info = wrapper.step(np.zeros(wrapper.unwrapped.n_actions))
-    now = obs["environment_state"].astype(np.float64)
-    want = ((now[0:3] - now[13:16]) - prev) * wrapper.unwrapped.cfg.control_hz
+    prev = local(obs)
+    st = obs["environment_state"].astype(np.float64)
+    assert obs["object_relative"][0] == pytest.approx(np.linalg.norm(st[0:3] - st[13:16]), rel=1e-5)
+    assert np.isnan(obs["object_relative"][1:]).all()                  # one position seen: unknown
+    obs, _, _, _, info = wrapper.step(np.zeros(base.n_actions))
+    want = (local(obs) - prev) * base.cfg.control_hz
     assert np.allclose(obs["object_relative"][1:], want, rtol=1e-4, atol=1e-4)
     assert info["intent_goal"] == pytest.approx(INTENTS["lift"].goal(4)) and info["intent_active"] is False
 

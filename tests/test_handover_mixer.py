@@ -31,7 +31,7 @@ def test_handover_is_a_mixer_and_its_config_is_checked():
 def test_secure_needs_near_and_slow_relative_to_the_palm():
     cfg = DAIMConfig()
     assert is_secure([0.05, 0.1, 0.0, 0.1], cfg)                 # 5 cm, 0.14 m/s
-    assert not is_secure([0.09, 0.0, 0.0, 0.0], cfg)             # too far (0.08 m)
+    assert not is_secure([0.11, 0.0, 0.0, 0.0], cfg)             # too far (0.10 m)
     assert not is_secure([0.05, 0.0, 0.3, 0.1], cfg)             # too fast (0.32 m/s)
     assert not is_secure([0.05, math.nan, math.nan, math.nan], cfg)  # unknown
 
@@ -46,7 +46,7 @@ def test_handover_gains_by_hand():
     arm, hand = handover_gains(held_moving, [0.04, 0.0, 0.0, 0.1], cfg)
     assert arm == 1.0 and hand == pytest.approx(_sigmoid(1.0 - 1.01))
     # DAIM alone would give the carried object sigmoid(1 - 4.01) on every dimension
-    assert handover_gains(held_moving, [0.2, 0.0, 0.0, 0.1], cfg)[0] == pytest.approx(_sigmoid(1.0 - 4.01))
+    assert handover_gains(held_moving, [0.12, 0.0, 0.0, 0.1], cfg)[0] == pytest.approx(_sigmoid(1.0 - 4.01))
 
 
 def test_handover_weights_ramp_per_dimension():

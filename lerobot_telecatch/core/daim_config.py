@@ -24,8 +24,8 @@ class DAIMConfig:
       ``forward_diffuse`` Yoneda et al. 2023: diffuse the reference forward to ``forward_ratio`` of
       the noise schedule, then let the policy denoise it (no blending afterwards);
       ``handover`` (ours, beyond the paper): DAIM (Eqs. 11-14) while the object flies; once it is secure in
-      the hand (within ``secure_distance_m`` of the palm and slower than ``secure_speed_mps`` relative to it,
-      ``observation.object_relative``) the operator takes the arm (the first ``arm_dims`` action
+      the hand (within ``secure_distance_m`` of the palm and slower than ``secure_speed_mps`` in the palm's
+      frame, ``observation.object_relative``) the operator takes the arm (the first ``arm_dims`` action
       dimensions: weight ``hold_arm_alpha``) and the fingers get DAIM's weight computed from the object's
       speed *relative to the palm* (sigmoid(u0) ~ 0.73 for an object at rest in the hand), so an operator
       carrying a caught object is not silenced by the object's own speed.
@@ -40,8 +40,9 @@ class DAIMConfig:
     switch_u: float = 1.0            # switch: teleop takes over when u < switch_u (DAIM's alpha_max = 0.5 point)
     switch_step_fraction: float = 0.5  # switch: ... at steps with k / K > this fraction
     forward_ratio: float = 0.45      # forward_diffuse: fraction of the training noise schedule
-    secure_distance_m: float = 0.08  # handover: "secure" = object this close to the palm ...
-    secure_speed_mps: float = 0.3    # handover: ... and slower than this relative to it
+    secure_distance_m: float = 0.10  # handover: "secure" = object this close to the palm (the env's holding
+                                     # tolerance, SuccessConfig.tolerance) ...
+    secure_speed_mps: float = 0.3    # handover: ... and slower than this in the palm's frame
     hold_arm_alpha: float = 1.0      # handover: the operator's weight on the arm once the object is secure
     arm_dims: int = 6                # handover: the first arm_dims action dimensions move the arm (base x..yaw)
 

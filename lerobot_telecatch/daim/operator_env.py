@@ -12,9 +12,9 @@ plugin discovery does it through ``lerobot_telecatch.plugins``), i.e. ``Telecatc
                        (``operator_dynamics="sim"``) or finite differences of the observed pose
                        (``"estimate"``, for a policy that is not given privileged state; NaN = unknown
                        until two poses were seen, which the DAIM hook maps to alpha = 0: the policy alone)
-  ``object_relative``  (4,) object-palm distance (m) and the object's velocity relative to the palm (m/s,
-                       finite differences of the observed object - palm position, NaN until two were seen):
-                       what the ``handover`` mixer reads to tell "secure in the hand" from "in flight"
+  ``object_relative``  (4,) object-palm distance (m) and the object's velocity in the palm's frame (m/s,
+                       finite differences, NaN until two were seen; ``RelativeMotion``): what the
+                       ``handover`` mixer reads to tell "secure in the hand" from "in flight"
 
 Operators: a synthetic profile name or JSON path (``novice``, ``expert``, ``ideal``), ``udp`` /
 ``udp:PORT`` (a live glove, protocol v1 on 127.0.0.1), ``replay:PATH`` (a recorded glove stream).
@@ -78,8 +78,11 @@ class VelocityEstimator:
 
 
 class RelativeMotion:
-    """(4,) object-palm distance (m) and relative velocity (m/s) from successive object and palm positions
-    (finite differences, exponentially smoothed as ``VelocityEstimator``); velocity NaN until two were seen."""
+    """(4,) object-palm distance (m) and the object's velocity in the palm's frame (m/s): finite differences
+    of R_palm^T (p_object - p_palm), exponentially smoothed as ``VelocityEstimator``; velocity NaN until two
+    were seen. In the palm's frame a held object is at rest even while the hand turns (in the world frame a
+    rigidly held cup 9 cm from the palm reads ~0.3-0.6 m/s when the wrist rotates at 3-6 rad/s). The palm's
+    pose is the hand's forward kinematics (proprioception), not privileged object state."""
 
     def __init__(self, dt: float, smoothing: float = 0.5):
         self.dt, self.smoothing = dt, smoothing
@@ -89,8 +92,9 @@ class RelativeMotion:
         self.prev: np.ndarray | None = None
         self.velocity = np.full(3, np.nan)
 
-    def update(self, object_pos: np.ndarray, palm_pos: np.ndarray) -> np.ndarray:
-        rel = np.asarray(object_pos, float) - np.asarray(palm_pos, float)
+    def update(self, object_pos: np.ndarray, palm_pos: np.ndarray, palm_rot: np.ndarray) -> np.ndarray:
+        """``palm_rot`` (3, 3): the palm frame's axes in world coordinates (MuJoCo's ``site_xmat``)."""
+        rel = np.asarray(palm_rot, float).reshape(3, 3).T @ (np.asarray(object_pos, float) - np.asarray(palm_pos, float))
         if self.prev is not None:
             raw = (rel - self.prev) / self.dt
             self.velocity = raw if np.isnan(self.velocity).any() else (
@@ -148,7 +152,8 @@ class OperatorWrapper(gym.Wrapper):
         out[TELEOP_ACTION] = self._reference.copy()
         out[TELEOP_VALID] = np.array([1.0 if self._valid else 0.0], dtype=np.float32)
         out[OBJECT_DYNAMICS] = dyn.astype(np.float32)
-        out[OBJECT_RELATIVE] = self.relative.update(env_state[OBJ_POS], env_state[PALM_POS]).astype(np.float32)
+        palm_rot = self.env.unwrapped.data.site_xmat[self.env.unwrapped.idx.palm_site]  # (9,) the palm's axes
+        out[OBJECT_RELATIVE] = self.relative.update(env_state[OBJ_POS], env_state[PALM_POS], palm_rot).astype(np.float32)
         return out
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):

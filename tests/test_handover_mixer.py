@@ -108,3 +108,19 @@ def test_handover_without_the_relative_key_is_a_clear_error(policy):
         _chunk(policy, DAIMConfig(mixer="handover"), batch)
     policy._daim_handle.detach()
     policy._daim_handle = None
+
+
+def test_mixer_spec_with_overrides():
+    from lerobot_telecatch.core.daim_config import parse_mixer_spec
+
+    assert parse_mixer_spec("daim") == DAIMConfig(mixer="daim")
+    cfg = parse_mixer_spec("handover:hold_hand_alpha=0,hold_arm_alpha=0.9")
+    assert cfg.mixer == "handover" and cfg.hold_hand_alpha == 0.0 and cfg.hold_arm_alpha == 0.9
+    assert parse_mixer_spec("handover:hold_hand_alpha=none").hold_hand_alpha is None
+    with pytest.raises(ValueError, match="'wobble=1' is not <field>=<value>"):
+        parse_mixer_spec("handover:wobble=1")
+    with pytest.raises(ValueError, match="mixer='blend'"):
+        parse_mixer_spec("blend")
+    # the policy keeps the grip once the object is secure: fingers weight 0, the arm the operator's
+    arm, hand = handover_gains([0.0] * 6, [0.04, 0.0, 0.0, 0.0], parse_mixer_spec("handover:hold_hand_alpha=0"))
+    assert (arm, hand) == (1.0, 0.0)

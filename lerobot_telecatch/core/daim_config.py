@@ -27,8 +27,8 @@ class DAIMConfig:
       the hand (within ``secure_distance_m`` of the palm and slower than ``secure_speed_mps`` in the palm's
       frame, ``observation.object_relative``) the operator takes the arm (the first ``arm_dims`` action
       dimensions: weight ``hold_arm_alpha``) and the fingers get DAIM's weight computed from the object's
-      speed *relative to the palm* (sigmoid(u0) ~ 0.73 for an object at rest in the hand), so an operator
-      carrying a caught object is not silenced by the object's own speed.
+      speed *relative to the palm* (sigmoid(u0) ~ 0.73 for an object at rest in the hand; or
+      ``hold_hand_alpha``), so an operator carrying a caught object is not silenced by the object's own speed.
     """
 
     mixer: str = "daim"
@@ -44,6 +44,8 @@ class DAIMConfig:
                                      # tolerance, SuccessConfig.tolerance) ...
     secure_speed_mps: float = 0.3    # handover: ... and slower than this in the palm's frame
     hold_arm_alpha: float = 1.0      # handover: the operator's weight on the arm once the object is secure
+    hold_hand_alpha: float | None = None  # handover: the fingers' weight once secure; None = DAIM's Eq. 13 on
+                                          # the relative speed, 0 = the policy keeps the grip
     arm_dims: int = 6                # handover: the first arm_dims action dimensions move the arm (base x..yaw)
 
     def __post_init__(self) -> None:
@@ -54,12 +56,31 @@ class DAIMConfig:
                 raise ValueError(f"{name}={getattr(self, name)} must be > 0 (a normalisation constant)")
         if not 0.0 < self.forward_ratio <= 1.0:
             raise ValueError(f"forward_ratio={self.forward_ratio}; expected a fraction in (0, 1]")
-        if not 0.0 <= self.hold_arm_alpha <= 1.0:
-            raise ValueError(f"hold_arm_alpha={self.hold_arm_alpha}; expected a weight in [0, 1]")
+        for name in ("hold_arm_alpha", "hold_hand_alpha"):
+            value = getattr(self, name)
+            if value is not None and not 0.0 <= value <= 1.0:
+                raise ValueError(f"{name}={value}; expected a weight in [0, 1]")
         if self.arm_dims < 0:
             raise ValueError(f"arm_dims={self.arm_dims}; expected a count >= 0")
         if not 0.0 <= self.switch_step_fraction <= 1.0:
             raise ValueError(f"switch_step_fraction={self.switch_step_fraction}; expected a fraction in [0, 1]")
+
+
+def parse_mixer_spec(spec: str) -> DAIMConfig:
+    """``"handover"`` or ``"handover:hold_hand_alpha=0,hold_arm_alpha=0.9"``: a mixer with field overrides (each
+    converted to the field's type; ``none`` for an optional one), one clear error for an unknown field."""
+    from dataclasses import fields
+
+    mixer, _, rest = spec.partition(":")
+    known = {f.name: f for f in fields(DAIMConfig)}
+    kwargs: dict = {"mixer": mixer}
+    for item in filter(None, rest.split(",")):
+        name, eq, value = item.partition("=")
+        if not eq or name not in known or name == "mixer":
+            raise ValueError(f"mixer spec {spec!r}: {item!r} is not <field>=<value> of a DAIMConfig field "
+                             f"(known: {sorted(set(known) - {'mixer'})})")
+        kwargs[name] = None if value.lower() == "none" else type(getattr(DAIMConfig(), name) or 0.0)(value)
+    return DAIMConfig(**kwargs)
 
 
 # ---- the hook registry (filled by stage 4) -------------------------------------------------------------

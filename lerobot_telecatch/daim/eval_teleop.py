@@ -28,11 +28,11 @@ from pathlib import Path
 import numpy as np
 
 from ..core import episode
-from ..core.daim_config import DAIMConfig
+from ..core.daim_config import DAIMConfig, parse_mixer_spec
 from ..core.keys import AGENT_POS, TELEOP_ACTION, TELEOP_VALID
+from ..policies.runtime import LoadedPolicy, LookaheadPlan, load_policy, plan_ahead, policy_step, start_episode
 from .agency import episode_agency, summarise
 from .intent import get_intent, intent_error
-from ..policies.runtime import LoadedPolicy, LookaheadPlan, load_policy, plan_ahead, policy_step, start_episode
 
 _log = logging.getLogger(__name__)
 
@@ -100,9 +100,9 @@ def build_methods(cfg: EvalTeleopConfig) -> list[Method]:
     for name in cfg.policies:
         if cfg.include_policy_only:
             methods.append(Method(f"policy:{name}", name, DAIMConfig(mixer="none")))
-        for mixer in cfg.mixers:
+        for mixer in cfg.mixers:  # a name, or "<name>:<field>=<value>,..." (core.daim_config.parse_mixer_spec)
             label = f"Tele-Catch({name})" if mixer == "daim" else f"{mixer}:{name}"
-            methods.append(Method(label, name, DAIMConfig(mixer=mixer)))
+            methods.append(Method(label, name, parse_mixer_spec(mixer)))
         for bv in cfg.beta_v_sweep:
             methods.append(Method(f"daim:{name}:beta_v={bv:g}", name, DAIMConfig(beta_v=bv)))
         for bw in cfg.beta_w_sweep:
@@ -217,12 +217,12 @@ def run_episode(env, seed: int, lp: LoadedPolicy | None, baseline=None, record: 
 def agency_space(loaded: dict[str, LoadedPolicy]):
     """The action space the agency metrics are measured in: the first policy's normalised action space (for
     every method, so that rows compare), else the env's [-1, 1] targets. Returns (name, normalize)."""
+    import torch
+
     from .denoise_hook import action_normalizer_from_processor
 
     for name, lp in loaded.items():
         affine = action_normalizer_from_processor(lp.preprocessor)
-        import torch
-
         return f"normalised action space of policy {name!r}", (
             lambda x: affine(torch.as_tensor(x, dtype=torch.float32)).double().numpy())
     return "env action space ([-1, 1] targets)", (lambda x: x)

@@ -133,10 +133,13 @@ def is_secure(relative: Sequence[float], cfg: DAIMConfig) -> bool:
 
 def handover_gains(dynamics: Sequence[float], relative: Sequence[float], cfg: DAIMConfig) -> tuple[float, float]:
     """(arm alpha_max, finger alpha_max) of ``handover`` for one element: DAIM's alpha_max for both while the
-    object is not secure; once it is, ``hold_arm_alpha`` and Eq. 13 on the relative speed."""
+    object is not secure; once it is, ``hold_arm_alpha`` and Eq. 13 on the relative speed (or
+    ``hold_hand_alpha`` when set)."""
     a_max = dynamics_gains(dynamics, cfg)[1]
     if not is_secure(relative, cfg):
         return a_max, a_max
+    if cfg.hold_hand_alpha is not None:
+        return cfg.hold_arm_alpha, cfg.hold_hand_alpha
     u_rel = dynamic_factor(math.hypot(*relative[1:4]), math.hypot(*dynamics[-3:]), cfg)
     return cfg.hold_arm_alpha, alpha_max_of_u(u_rel, cfg)
 

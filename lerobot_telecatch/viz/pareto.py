@@ -23,31 +23,45 @@ def pareto_points(results: dict, metric: str) -> list[tuple[str, float, float, f
     return points
 
 
-def pareto_plot(results: dict, path: Path, title: str = "") -> None:
+PANELS = (("ref_distance_hold", "ref_distance_hold (normalised action units)", 1.0),
+          ("intent_error", "intent_error on successful episodes (mm)", 1000.0))
+
+
+def _panel(ax, results: dict, metric: str, xlabel: str, scale: float) -> None:
+    for i, (label, x, y, lo, hi) in enumerate(pareto_points(results, metric)):
+        color = f"C{i % 10}"
+        ax.errorbar([scale * x], [y], yerr=[[y - lo], [hi - y]], fmt="o", color=color, capsize=3)
+        ax.annotate(label, (scale * x, y), textcoords="offset points", xytext=(5, 4), fontsize=7, color=color)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("success (%) with 95% CI")
+    ax.set_ylim(0, 100)
+    ax.set_xlim(left=0)
+    ax.grid(alpha=0.3)
+
+
+def pareto_grid(runs: dict[str, dict], path: Path) -> None:
+    """One row per run (e.g. per operator profile: ``{"novice": results, ...}``), one column per metric
+    that any run has (``ref_distance_hold``, ``intent_error``)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    panels = [("ref_distance_hold", "ref_distance_hold (normalised action units)", 1.0)]
-    if any("intent_error" in m.get("agency", {}) for m in results["methods"].values()):
-        panels.append(("intent_error", "intent_error on successful episodes (mm)", 1000.0))
-    fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4.5), squeeze=False)
-    for ax, (metric, xlabel, scale) in zip(axes[0], panels):
-        for i, (label, x, y, lo, hi) in enumerate(pareto_points(results, metric)):
-            color = f"C{i % 10}"
-            ax.errorbar([scale * x], [y], yerr=[[y - lo], [hi - y]], fmt="o", color=color, capsize=3)
-            ax.annotate(label, (scale * x, y), textcoords="offset points", xytext=(5, 4), fontsize=7, color=color)
-        ax.set_xlabel(xlabel)
-        ax.set_ylabel("success (%) with 95% CI")
-        ax.set_ylim(0, 100)
-        ax.set_xlim(left=0)
-        ax.grid(alpha=0.3)
-    if title:
-        fig.suptitle(title)
+    has = lambda metric: any(metric in m.get("agency", {}) for r in runs.values() for m in r["methods"].values())
+    panels = [p for p in PANELS if has(p[0])]
+    fig, axes = plt.subplots(len(runs), len(panels), figsize=(6 * len(panels), 4.5 * len(runs)), squeeze=False)
+    for row, (title, results) in zip(axes, runs.items()):
+        for ax, (metric, xlabel, scale) in zip(row, panels):
+            _panel(ax, results, metric, xlabel, scale)
+            ax.set_title(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
-__all__ = ["pareto_plot", "pareto_points"]
+def pareto_plot(results: dict, path: Path, title: str = "") -> None:
+    """The picture of one ``eval-teleop`` result (``pareto.png``)."""
+    pareto_grid({title: results}, path)
+
+
+__all__ = ["pareto_grid", "pareto_plot", "pareto_points"]

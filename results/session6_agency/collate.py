@@ -1,6 +1,7 @@
 """Collate issue 15's eval-teleop runs into the BENCHMARKS tables and the target checks.
 
     python results/session6_agency/collate.py results/session6_agency   # reads <dir>/<operator>_*/results.json
+    (writes <dir>/pareto_all.png: success against ref_distance_hold and intent_error, one row per operator)
 """
 from __future__ import annotations
 
@@ -11,7 +12,9 @@ from pathlib import Path
 POLICY = "DP-U3R"
 ROWS = [("Still hand", "Still hand"), ("Fixed-time grasp", "Fixed-time grasp"), ("Tele-Pure", "Tele-Pure"),
         (f"policy:{POLICY}", "DP-U3R alone"), (f"Tele-Catch({POLICY})", "Tele-Catch (daim, paper)"),
-        (f"handover:{POLICY}", "handover (ours)"), (f"switch:{POLICY}", "switch"),
+        (f"handover:{POLICY}", "handover (ours)"),
+        (f"handover:hold_hand_alpha=0:{POLICY}", "handover, policy keeps the grip (variant)"),
+        (f"switch:{POLICY}", "switch"),
         (f"forward_diffuse:{POLICY}", "forward_diffuse"), (f"teleop:{POLICY}", "teleop mixer"),
         (f"daim:{POLICY}:beta_v=1", "daim beta_v=1"), (f"daim:{POLICY}:beta_v=20", "daim beta_v=20")]
 
@@ -55,17 +58,30 @@ def checks(methods: dict) -> list[str]:
     return out
 
 
+def merged(op_dir: Path, operator: str) -> dict:
+    """The headline run's results with the secondary and variant runs' methods added (same seeds)."""
+    results = json.loads((op_dir / "results.json").read_text())
+    for extra in ("secondary", "variant"):
+        path = op_dir.parent / f"{operator}_{extra}" / "results.json"
+        if path.exists():
+            results["methods"].update(json.loads(path.read_text())["methods"])
+    return results
+
+
 def main(root: str) -> None:
+    from lerobot_telecatch.viz.pareto import pareto_grid
+
+    runs = {}
     for op_dir in sorted(Path(root).glob("*_headline")):
         operator = op_dir.name[: -len("_headline")]
-        methods = dict(json.loads((op_dir / "results.json").read_text())["methods"])
-        sec = op_dir.parent / f"{operator}_secondary" / "results.json"
-        if sec.exists():
-            methods.update(json.loads(sec.read_text())["methods"])
+        runs[f"operator {operator}"] = merged(op_dir, operator)
+        methods = runs[f"operator {operator}"]["methods"]
         print(f"\n#### operator `{operator}`\n")
         print("\n".join(table(methods)))
         print()
         print("\n".join(checks(methods)))
+    if runs:
+        pareto_grid(runs, Path(root) / "pareto_all.png")
 
 
 if __name__ == "__main__":

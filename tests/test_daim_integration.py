@@ -263,7 +263,8 @@ def test_eval_episode_is_reproducible_whatever_ran_before(tiny_checkpoint):
     torch.randn(1000)                      # some other work in between
     run_episode(env, 8, lp)
     again = run_episode(env, 7, lp)
-    assert first["mean_alpha"] is not None and first == again
+    assert first["mean_alpha"] is not None
+    np.testing.assert_equal(again, first)  # every outcome and agency metric (NaN where a phase had no step)
     assert np.array_equal(env.unwrapped.data.qpos, hand_after_first)
 
 

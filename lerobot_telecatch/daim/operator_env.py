@@ -48,6 +48,14 @@ def register() -> None:
                      disable_env_checker=True)
 
 
+def smoothed(previous: np.ndarray, raw: np.ndarray, smoothing: float) -> np.ndarray:
+    """Exponential smoothing of a finite-difference estimate; the first one (``previous`` still NaN) is taken
+    as it is."""
+    if np.isnan(previous).any():
+        return raw
+    return smoothing * previous + (1 - smoothing) * raw
+
+
 class VelocityEstimator:
     """Object linear/angular velocity (6,) from successive positions and quaternions (finite differences,
     exponentially smoothed): the dynamics DAIM needs when the state is not privileged.
@@ -68,11 +76,7 @@ class VelocityEstimator:
         if self.prev_pos is not None:
             lin = (pos - self.prev_pos) / self.dt
             ang = rotation_vector(quat_mul(quat, quat_conj(self.prev_quat))) / self.dt
-            raw = np.concatenate([lin, ang])
-            if np.isnan(self.velocity).any():
-                self.velocity = raw
-            else:
-                self.velocity = self.smoothing * self.velocity + (1 - self.smoothing) * raw
+            self.velocity = smoothed(self.velocity, np.concatenate([lin, ang]), self.smoothing)
         self.prev_pos, self.prev_quat = pos, quat
         return self.velocity.copy()
 
@@ -96,9 +100,7 @@ class RelativeMotion:
         """``palm_rot`` (3, 3): the palm frame's axes in world coordinates (MuJoCo's ``site_xmat``)."""
         rel = np.asarray(palm_rot, float).reshape(3, 3).T @ (np.asarray(object_pos, float) - np.asarray(palm_pos, float))
         if self.prev is not None:
-            raw = (rel - self.prev) / self.dt
-            self.velocity = raw if np.isnan(self.velocity).any() else (
-                self.smoothing * self.velocity + (1 - self.smoothing) * raw)
+            self.velocity = smoothed(self.velocity, (rel - self.prev) / self.dt, self.smoothing)
         self.prev = rel
         return np.concatenate([[np.linalg.norm(rel)], self.velocity])
 

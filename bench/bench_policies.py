@@ -43,27 +43,40 @@ from unfold_gemm_unet import CachedConditioningUnet, make_unfold_gemm_unet
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def training_samples_per_s(policy, batch_size: int, steps: int) -> float:
-    """Forward + backward + Adam step on in-memory random normalised batches."""
-    cfg = policy.config
-    g = torch.Generator().manual_seed(0)
-    batch = {k: torch.rand((batch_size, cfg.n_obs_steps, *ft.shape), generator=g) * 2 - 1
-             for k, ft in cfg.input_features.items()}
-    batch[ACTION] = torch.rand((batch_size, cfg.horizon, cfg.action_feature.shape[0]), generator=g) * 2 - 1
-    batch[ACTION_IS_PAD] = torch.zeros((batch_size, cfg.horizon), dtype=torch.bool)
-    opt = torch.optim.Adam(policy.parameters(), lr=1e-4)
-    policy.train()
-    times = []
-    for i in range(steps + 1):
-        start = time.perf_counter()
-        loss, _ = policy.forward(batch)
-        loss.backward()
-        opt.step()
-        opt.zero_grad()
-        if i:
-            times.append(time.perf_counter() - start)
-    policy.eval()
-    return batch_size / statistics.median(times)
+def training_throughput(policies: dict, batch_size: int, steps: int) -> dict[str, dict[str, float]]:
+    """Forward + backward + Adam step on in-memory random normalised batches, the policies alternating step
+    by step (a busy CPU biases none of them): samples/s from the median wall time and from the median of this
+    thread's CPU time (``time.thread_time``: without the time the OS gave to other processes)."""
+    runs = {}
+    for name, policy in policies.items():
+        cfg = policy.config
+        g = torch.Generator().manual_seed(0)
+        batch = {k: torch.rand((batch_size, cfg.n_obs_steps, *ft.shape), generator=g) * 2 - 1
+                 for k, ft in cfg.input_features.items()}
+        batch[ACTION] = torch.rand((batch_size, cfg.horizon, cfg.action_feature.shape[0]), generator=g) * 2 - 1
+        batch[ACTION_IS_PAD] = torch.zeros((batch_size, cfg.horizon), dtype=torch.bool)
+        runs[name] = (policy, batch, torch.optim.Adam(policy.parameters(), lr=1e-4), [], [])
+    for policy, *_rest in runs.values():
+        policy.train()
+    for i in range(steps + 1):                                   # step 0 warms up
+        for policy, batch, opt, walls, cpus in runs.values():
+            start, start_cpu = time.perf_counter(), time.thread_time()
+            loss, _ = policy.forward(batch)
+            loss.backward()
+            opt.step()
+            opt.zero_grad()
+            if i:
+                cpus.append(time.thread_time() - start_cpu)
+                walls.append(time.perf_counter() - start)
+    for policy, *_rest in runs.values():
+        policy.eval()
+    return {name: {"wall": batch_size / statistics.median(walls), "cpu": batch_size / statistics.median(cpus)}
+            for name, (_p, _b, _o, walls, cpus) in runs.items()}
+
+
+def all_points(fields: dict[str, dict]) -> dict[str, dict]:
+    """The shipped policy fields with every point of the cloud read by the encoder (``encoder_points=None``)."""
+    return {name: {**f, "encoder_points": None} if "encoder_points" in f else dict(f) for name, f in fields.items()}
 
 
 def components(policies: dict, n_iter: int) -> dict[str, dict[str, float]]:
@@ -127,9 +140,15 @@ def figures(result: dict) -> list[Figure]:
     figs += [Figure(f"policy_dpu3r_over_dp_online_{clock}",
                     f"DP-U3R / DP chunk tick of select_action on a frame stream, same UNet (fast path, {clock})",
                     ratio[f"online/{clock}_median_ms"], target="<= 1.2") for clock in ("wall", "cpu")]
-    figs += [Figure(f"policy_{slug(name)}_train_samples_per_s",
-                    f"{name} training samples/s (batch {result['train_batch']}, forward + backward + Adam)",
-                    value, "samples/s") for name, value in result["train_samples_per_s"].items()]
+    train, batch = result["train_samples_per_s"], result["train_batch"]
+    figs += [Figure(f"policy_{slug(name)}_train_samples_per_s".replace(" ", "_").replace("(", "").replace(")", ""),
+                    f"{name} training samples/s (batch {batch}, forward + backward + Adam, wall)",
+                    value["wall"], "samples/s") for name, value in train.items()]
+    for name in ("DP3", "DP-U3R"):
+        if name in train and "DP" in train:
+            figs.append(Figure(f"policy_{slug(name)}_over_dp_train_cpu",
+                               f"{name} / DP training samples/s, same UNet, batch {batch} (thread CPU time)",
+                               train[name]["cpu"] / train["DP"]["cpu"], target=">= 0.3"))
     return figs
 
 
@@ -201,8 +220,12 @@ def main() -> None:
             a = stock[name].predict_action_chunk(inputs[name][0], noise=noise)
             b = fast[name].predict_action_chunk(inputs[name][0], noise=noise)
         max_diff[name] = float((a - b).abs().max())
-    train = ({name: training_samples_per_s(pol, args.train_batch, args.train_steps) for name, pol in stock.items()}
-             if args.train_steps > 0 else {})
+    train = {}
+    if args.train_steps > 0:  # the shipped configs, and the point-cloud policies reading all 1300 points
+        full = make_policies(**{**build, "per_policy": all_points(shipped)}, fast_inference=False,
+                             cache_frame_features=False)
+        train = training_throughput({**stock, **{f"{n} (1300 points)": full[n] for n in ("DP3", "DP-U3R")}},
+                                    args.train_batch, args.train_steps)
 
     def med(rows, field):
         return statistics.median(r[field] for r in rows)
@@ -244,8 +267,12 @@ def main() -> None:
         print(f"| {n} | {pm['total']:.2f} ({pm['unet']:.2f}) | {s['wall_median_ms']:.1f} / {s['cpu_median_ms']:.1f} | "
               f"{f['wall_median_ms']:.1f} / {f['cpu_median_ms']:.1f} | {o['wall_median_ms']:.1f} / "
               f"{o['cpu_median_ms']:.1f} | {f['wall_p90_ms']:.1f} | {max_diff[n]:.1e} | "
-              f"{train.get(n, float('nan')):.1f} |")
+              f"{train.get(n, {}).get('wall', float('nan')):.1f} |")
     print("DP-U3R / DP: " + ", ".join(f"{k} {v:.2f}" for k, v in ratios.items()))
+    if train:
+        print(f"\n| training, batch {args.train_batch} | samples/s wall | samples/s CPU | / DP (CPU) |\n|---|---|---|---|")
+        for n, v in train.items():
+            print(f"| {n} | {v['wall']:.1f} | {v['cpu']:.1f} | {v['cpu'] / train['DP']['cpu']:.3f} |")
 
 
 if __name__ == "__main__":

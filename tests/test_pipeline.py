@@ -86,7 +86,9 @@ def test_pipeline_end_to_end_tiny_and_resumes(tmp_path, capsys):
     assert main(args) == 0
     report = (out / "report.md").read_text()
     for text in ("Table 1 (success rate, %): operator `novice`", "| Still hand |", "| Fixed-time grasp |",
-                 "| Tele-Pure |", "| Tele-Catch(DP-U3R) |", "Table 2", "![clouds]", "[video]"):
+                 "| Tele-Pure |", "| Tele-Catch(DP-U3R) |", "| Tele-Catch(DP-U3R (shipped)) |",
+                 "Rows `DP-U3R (shipped)` run the DP-U3R shipped with the package", "Table 2", "![clouds]",
+                 "[video]"):
         assert text in report, text
     state = json.loads((out / "pipeline_state.json").read_text())["stages"]
     assert set(state) == {f"shadow/{s}" for s in ("collect", "train", "table2", "teleop", "videos")}

@@ -78,3 +78,16 @@ def test_telecatch_list_json_runs(capsys):
     hands = {h["name"] for h in listed["hands"]}
     assert {"shadow", "linker16", "linker20"} <= hands
     assert {o["name"] for o in listed["objects"]} >= {"ball", "truck", "eraser", "telephone", "bottle"}
+    kinds = {c["name"]: c["kind"] for c in listed["checkpoints"]}
+    assert kinds["expert_shadow"] == "expert (PPO)" and kinds["dp_u3r_shadow"] == "policy (dp_u3r)"
+    assert all(Path(c["path"]).is_dir() for c in listed["checkpoints"])
+
+
+def test_telecatch_list_checkpoint_prints_the_folder_or_names_the_choices(capsys):
+    from lerobot_telecatch.cli import main
+    from lerobot_telecatch.core.resources import package_file
+
+    assert main(["list", "--checkpoint=dp_u3r_shadow"]) == 0
+    assert Path(capsys.readouterr().out.strip()) == package_file("checkpoints/dp_u3r_shadow")
+    with pytest.raises(ValueError, match=r"`checkpoint`='nope'.*expert_shadow"):
+        main(["list", "--checkpoint=nope"])

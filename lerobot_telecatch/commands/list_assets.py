@@ -1,4 +1,8 @@
-"""``telecatch list [--json]``: the hands (joints, actuators, action size) and objects (split, mass, size)."""
+"""``telecatch list [--json]``: the hands (joints, actuators, action size), objects (split, mass, size) and
+the shipped checkpoints (experts and policies, with their folders).
+
+``telecatch list --checkpoint=dp_u3r_shadow`` prints only that folder, for
+``lerobot-eval --policy.path=$(telecatch list --checkpoint=dp_u3r_shadow) --env.type=telecatch``."""
 from __future__ import annotations
 
 import json
@@ -9,10 +13,25 @@ from lerobot_env_telecatch.hands import get_hand, hand_names
 from lerobot_env_telecatch.objects import get_object, object_names
 from lerobot_env_telecatch.scene import N_BASE, build_scene
 
+from lerobot_telecatch.core.resources import package_file, shipped_policy_names
+
 
 @dataclass
 class ListConfig:
     json: bool = False
+    checkpoint: str | None = None   # print only this shipped checkpoint's folder
+
+
+def checkpoint_rows() -> list[dict]:
+    """The shipped checkpoints: PPO experts (``expert.safetensors``) and LeRobot policies (``config.json``)."""
+    rows = []
+    for folder in sorted(p for p in package_file("checkpoints").iterdir() if p.is_dir()):
+        if (folder / "expert.safetensors").is_file():
+            rows.append({"name": folder.name, "kind": "expert (PPO)", "path": str(folder)})
+        elif folder.name in shipped_policy_names():
+            kind = json.loads((folder / "config.json").read_text()).get("type", "policy")
+            rows.append({"name": folder.name, "kind": f"policy ({kind})", "path": str(folder)})
+    return rows
 
 
 def hand_rows() -> list[dict]:
@@ -35,9 +54,16 @@ def object_rows() -> list[dict]:
 
 
 def run(cfg: ListConfig) -> int:
-    hands, objects = hand_rows(), object_rows()
+    if cfg.checkpoint is not None:
+        rows = {r["name"]: r["path"] for r in checkpoint_rows()}
+        if cfg.checkpoint not in rows:
+            raise ValueError(f"`checkpoint`={cfg.checkpoint!r}: no shipped checkpoint of that name; expected "
+                             f"one of {sorted(rows)}")
+        print(rows[cfg.checkpoint])
+        return 0
+    hands, objects, checkpoints = hand_rows(), object_rows(), checkpoint_rows()
     if cfg.json:
-        print(json.dumps({"hands": hands, "objects": objects}, indent=2))
+        print(json.dumps({"hands": hands, "objects": objects, "checkpoints": checkpoints}, indent=2))
         return 0
     print("Hands (action = 6 base targets + hand actuators, normalised to [-1, 1]):")
     print(f"  {'name':<10} {'joints':>6} {'actuators':>9} {'action':>6}  label")
@@ -47,4 +73,7 @@ def run(cfg: ListConfig) -> int:
     print(f"  {'name':<11} {'split':<7} {'mass kg':>7} {'size m':>6} {'parts':>5}")
     for o in objects:
         print(f"  {o['name']:<11} {o['split']:<7} {o['mass_kg']:>7.3f} {o['size_m']:>6.3f} {o['parts']:>5}")
+    print("\nShipped checkpoints (telecatch list --checkpoint=NAME prints the folder):")
+    for c in checkpoints:
+        print(f"  {c['name']:<22} {c['kind']:<18} {c['path']}")
     return 0

@@ -63,6 +63,30 @@ def config_names(kind: str, suffix: str = ".json") -> list[str]:
     return sorted(p.name[: -len(suffix)] for p in folder.iterdir() if p.name.endswith(suffix))
 
 
+def shipped_policy_names() -> list[str]:
+    """The LeRobot policies shipped in ``lerobot_telecatch/checkpoints/<name>`` (folders with a
+    ``config.json`` and ``model.safetensors``: ``dp_u3r_shadow``, ...), sorted."""
+    folder = package_file("checkpoints")
+    return sorted(p.name for p in folder.iterdir()
+                  if (p / "config.json").is_file() and (p / "model.safetensors").is_file())
+
+
+def resolve_policy_path(path_or_name: str | Path, field: str = "policy") -> Path:
+    """A LeRobot ``pretrained_model`` folder: an existing path as given, else a shipped policy by name
+    (``"dp_u3r_shadow"``). Raises one ValueError naming ``field`` and the expected forms."""
+    path = Path(path_or_name).expanduser()
+    if path.exists():
+        if not (path / "config.json").is_file():
+            raise ValueError(f"`{field}`={str(path_or_name)!r}: the folder has no config.json; expected a "
+                             "LeRobot pretrained_model folder (config.json, model.safetensors, processors)")
+        return path.absolute()
+    names = shipped_policy_names()
+    if str(path_or_name) in names:
+        return package_file(f"checkpoints/{path_or_name}")
+    raise ValueError(f"`{field}`={str(path_or_name)!r}: no such folder and no shipped policy of that name; "
+                     f"expected a pretrained_model folder or one of {names}")
+
+
 def checkout_root() -> Path | None:
     """The source checkout the package runs from (editable install), or None when installed from a wheel.
     Used only to find run outputs a checkout keeps beside the code (``runs/...``)."""
@@ -71,4 +95,4 @@ def checkout_root() -> Path | None:
 
 
 __all__ = ["CONFIG_KINDS", "checkout_root", "config_names", "config_path", "package_file",
-           "shipped_configs"]
+           "resolve_policy_path", "shipped_configs", "shipped_policy_names"]

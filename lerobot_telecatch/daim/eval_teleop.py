@@ -239,7 +239,8 @@ def evaluate(cfg: EvalTeleopConfig) -> dict:
     if cfg.policy_delay_ticks not in (0, 1):
         raise ValueError(f"policy_delay_ticks must be 0 or 1, got {cfg.policy_delay_ticks!r}")
     n_action_steps = 2 if cfg.policy_delay_ticks else cfg.n_action_steps  # the delayed schedule re-plans every tick
-    loaded = {n: load_policy(p, cfg.device, n_action_steps, name=n) for n, p in cfg.policies.items()}
+    loaded = {n: load_policy(p, cfg.device, n_action_steps, name=n, field=f"policies.{n}")
+              for n, p in cfg.policies.items()}
     space, normalize = agency_space(loaded)
     results: dict = {"config": {k: v for k, v in vars(cfg).items()}, "agency_space": space, "methods": {}}
     methods = build_methods(cfg)

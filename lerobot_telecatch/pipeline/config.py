@@ -28,10 +28,10 @@ class CollectStage:
 class TrainStage:
     """Stage 2 (the real ``lerobot-train`` CLI): one run per policy config, on the train split."""
     policies: list[str] = field(default_factory=lambda: ["dp_u3r"])  # stems of configs/policies/<name>.json
-    steps: int = 1000
+    steps: int = 1500               # the demo's budget: ~6 min of lerobot-train on 2 CPU cores (256 points)
     batch_size: int = 32
     num_workers: int = 2
-    save_freq: int = 400
+    save_freq: int = 500
     log_freq: int = 25
     seed: int = 1000
     config_dir: str = "configs/policies"  # a folder; relative: the working directory's, else the shipped one
@@ -55,6 +55,9 @@ class EvalStage:
                                      # (None: the checkpoint's 8; BENCHMARKS.md compares both)
     table2: bool = True
     mse_samples_per_object: int = 64
+    # also evaluate the DP-U3R shipped for the hand (lerobot_telecatch/checkpoints/dp_u3r_<hand>, trained to
+    # the recipe of its README), labelled "DP-U3R (shipped)", beside the policies this run trained
+    shipped_policy: bool = True
 
 
 @dataclass

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 from . import paper_numbers
+from .stages import SHIPPED_LABEL
 
 DIFFERENCES_FROM_PAPER = """\
 - **Simulator**: MuJoCo 4 on a CPU (the paper: Isaac Gym on a GPU), 60 Hz control, 5 physics substeps.
@@ -100,6 +101,11 @@ def render_report(ctx: dict) -> str:
                       f"- Policies trained with `lerobot-train`: "
                       + ", ".join(f"`{n}` ({ctx['train_steps']} steps, batch {ctx['batch_size']})"
                                   for n in h.get("train", {})), ""]
+        if any(SHIPPED_LABEL in m for res in h.get("teleop_results", {}).values() for m in res["methods"]):
+            lines += [f"Rows `{SHIPPED_LABEL}` run the DP-U3R shipped with the package "
+                      f"(`lerobot_telecatch/checkpoints/dp_u3r_{hand}`, trained to the recipe of its README on a "
+                      "larger dataset), not this run's policy: they show what full training gives, the other "
+                      "policy rows what this run's own training gives.", ""]
         for key, res in h.get("teleop_results", {}).items():
             operator, split = key.rsplit("_", 1)
             paper = paper_numbers.SUCCESS_BY_OBJECT if split == "seen" and hand == "shadow" else None

@@ -11,15 +11,24 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from ..core.resources import config_path
+from ..core.resources import config_path, package_file, shipped_policy_names
 from .config import PipelineConfig
 from .train_log import last_progress, parse_train_log, write_curves
 
 POLICY_LABELS = {"dp_u3r": "DP-U3R", "dp3": "DP3", "diffusion": "DP"}
+SHIPPED_LABEL = "DP-U3R (shipped)"   # the rows of the policy shipped for the hand (evaluate.shipped_policy)
 
 
 def policy_label(name: str) -> str:
     return POLICY_LABELS.get(name, name)
+
+
+def shipped_policies(cfg: PipelineConfig, hand: str) -> dict[str, str]:
+    """{"DP-U3R (shipped)": folder} when ``evaluate.shipped_policy`` is on and a DP-U3R ships for ``hand``."""
+    name = f"dp_u3r_{hand}"
+    if not cfg.evaluate.shipped_policy or name not in shipped_policy_names():
+        return {}
+    return {SHIPPED_LABEL: str(package_file(f"checkpoints/{name}"))}
 
 
 def dataset_repo_id(cfg: PipelineConfig, hand: str) -> str:
@@ -159,7 +168,8 @@ def teleop_config(cfg: PipelineConfig, hand: str, operator: str, trained: dict, 
     e = cfg.evaluate
     return EvalTeleopConfig(hand=hand, objects=objects, trials=e.trials, seed=e.seed, operator=operator,
                             operator_seed=e.operator_seed, launch_mode=cfg.collect.launch_mode,
-                            policies={policy_label(n): t["path"] for n, t in trained.items()}, mixers=list(e.mixers),
+                            policies={**{policy_label(n): t["path"] for n, t in trained.items()},
+                                      **shipped_policies(cfg, hand)}, mixers=list(e.mixers),
                             beta_v_sweep=list(e.beta_v_sweep) if sweeps else [],
                             beta_w_sweep=list(e.beta_w_sweep) if sweeps else [],
                             n_action_steps=e.n_action_steps, intent=intent, out=str(out), progress=cfg.progress)

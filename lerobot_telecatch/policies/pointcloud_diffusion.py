@@ -8,6 +8,8 @@ What changes against ``lerobot.policies.diffusion`` (0.6.1), and why:
   (num_points, 3) (stock diffusion demands an image or the environment state);
 - the model builds the UNet with its own global-conditioning size: [state, env_state (optional),
   point feature] per observation step;
+- the encoder reads ``encoder_points`` of each frame's points (``point_subset.py``: random per frame in
+  training, evenly strided at inference; the shipped configs: 256 of 1300);
 - ``reset`` adds a point-cloud observation queue; ``forward`` returns the loss parts as a dict so
   ``lerobot-train`` logs them.
 Everything else (UNet, noise scheduler, DDIM sampling loop, action queues) is LeRobot's.
@@ -44,8 +46,9 @@ from lerobot.utils.import_utils import require_package
 from ..core.daim_config import DAIMConfig, attach_denoise_hook
 from ..core.keys import ACTION, ACTION_IS_PAD, OBS_ENV_STATE, OBS_POINT_CLOUD, OBS_STATE
 from .fast_unet import fast_conditional_sample
-from .param_watch import ParameterWatch
-from .pointcloud_encoder import EncoderOutput, gather_points, reconstruction_loss
+from .frame_cache import FrameFeatureCache
+from .point_subset import encoder_view, gather_points
+from .pointcloud_encoder import EncoderOutput, reconstruction_loss
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -101,6 +104,11 @@ class PointCloudDiffusionConfig(DiffusionConfig):
 
     point_cloud_key: str = OBS_POINT_CLOUD
     num_points: int = 1300
+    # points of each frame the encoder reads (point_subset.py): a random subset per frame in training, an
+    # evenly strided one at inference; None = all num_points (the default, so a checkpoint saved before the
+    # field existed reads every point, as it was trained). configs/policies/*.json set 256: per-point work was
+    # ~95% of a CPU training step at 1300 points (BENCHMARKS.md, issue 13).
+    encoder_points: int | None = None
     point_mlp_dims: tuple[int, ...] = (32, 256)
     use_env_state: bool = True  # condition also on observation.environment_state when the dataset has it
     fast_inference: bool = True  # no-grad sampling on the packed UNet (fast_unet.py); same actions
@@ -114,6 +122,9 @@ class PointCloudDiffusionConfig(DiffusionConfig):
         if self.n_action_steps > self.horizon - self.n_obs_steps + 1:
             raise ValueError(f"n_action_steps={self.n_action_steps} must be <= horizon - n_obs_steps + 1 "
                              f"= {self.horizon - self.n_obs_steps + 1}")
+        if self.encoder_points is not None and not 0 < self.encoder_points <= self.num_points:
+            raise ValueError(f"encoder_points={self.encoder_points}: expected null (all points) or an integer "
+                             f"in [1, num_points={self.num_points}]")
 
     @property
     def point_cloud_feature(self):
@@ -136,54 +147,6 @@ class PointCloudDiffusionConfig(DiffusionConfig):
     @property
     def conditions_on_env_state(self) -> bool:
         return self.use_env_state and self.env_state_feature is not None
-
-
-# ---------------------------------------------------------------------------------------------------
-# Inference: encoder features of recent frames
-# ---------------------------------------------------------------------------------------------------
-class _FrameFeatureCache:
-    """f^g of the last ``size`` distinct (B, N, 3) frames, keyed by content (``torch.equal``, ~3 us for a
-    1300-point frame) and invalidated when an encoder parameter changes (version counter, identity)."""
-
-    def __init__(self, encoder: nn.Module, size: int):
-        self.encoder, self.size = encoder, max(int(size), 1)
-        self.entries: list[tuple[Tensor, Tensor]] = []  # (frame clone, feature), newest last
-        self._watch = ParameterWatch(encoder)
-
-    def _check_weights(self) -> None:
-        if self._watch.changed():
-            self._watch.mark()
-            self.entries = []
-
-    def _lookup(self, frame: Tensor) -> Tensor | None:
-        for cached, feature in reversed(self.entries):
-            if cached.shape == frame.shape and cached.dtype == frame.dtype and torch.equal(cached, frame):
-                return feature
-        return None
-
-    def features(self, cloud: Tensor, encode) -> Tensor:
-        """(B, T, N, 3) -> (B, T, d); ``encode`` maps (B, T', N, 3) -> (B, T', d) for the frames not cached."""
-        self._check_weights()
-        n_steps = cloud.shape[1]
-        feats: list[Tensor | None] = [None] * n_steps
-        misses: list[int] = []
-        for t in range(n_steps):
-            frame = cloud[:, t]
-            feats[t] = self._lookup(frame)
-            if feats[t] is None:
-                dup = next((u for u in misses if torch.equal(cloud[:, u], frame)), None)
-                if dup is None:
-                    misses.append(t)
-                else:
-                    feats[t] = dup  # filled below
-        if misses:
-            new = encode(cloud[:, misses])                       # (B, len(misses), d)
-            for i, t in enumerate(misses):
-                feats[t] = new[:, i]
-                self.entries.append((cloud[:, t].clone(), new[:, i]))
-            self.entries = self.entries[-self.size:]
-        feats = [feats[f] if isinstance(f, int) else f for f in feats]
-        return torch.stack(feats, dim=1)
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -234,11 +197,11 @@ class PointCloudDiffusionModel(DiffusionModel):
         return bool(getattr(self.config, "cache_frame_features", False)) and not self.training and (
             not torch.is_grad_enabled())
 
-    def _frame_cache(self) -> _FrameFeatureCache:
+    def _frame_cache(self) -> FrameFeatureCache:
         cache = self.__dict__.get("_telecatch_frame_cache")
         if cache is None:
-            cache = self.__dict__["_telecatch_frame_cache"] = _FrameFeatureCache(self.pc_encoder,
-                                                                                 self.config.n_obs_steps)
+            cache = self.__dict__["_telecatch_frame_cache"] = FrameFeatureCache(self.pc_encoder,
+                                                                                self.config.n_obs_steps)
         return cache
 
     def clear_frame_cache(self) -> None:
@@ -251,8 +214,8 @@ class PointCloudDiffusionModel(DiffusionModel):
         if cloud.dim() == 3:
             cloud = cloud.unsqueeze(1)
         if not self._use_frame_cache():
-            return self._encode(cloud).global_feature
-        return self._frame_cache().features(cloud, lambda c: self._encode(c).global_feature)
+            return self._encode(self.encoder_view(cloud)).global_feature
+        return self._frame_cache().features(cloud, lambda c: self._encode(self.encoder_view(c)).global_feature)
 
     def prefetch_point_features(self, frame: Tensor) -> None:
         """Encode one (B, N, 3) frame now (inference) so a later chunk that still sees it reuses it."""
@@ -265,10 +228,15 @@ class PointCloudDiffusionModel(DiffusionModel):
         check_point_cloud(cloud, self.config.point_cloud_key, self.config.num_points)
         if cloud.dim() == 3:
             cloud = cloud.unsqueeze(1)  # (B, N, 3) -> (B, 1, N, 3)
-        return self._encode(cloud, with_recon)
+        return self._encode(self.encoder_view(cloud), with_recon)
+
+    def encoder_view(self, cloud: Tensor) -> Tensor:
+        """(B, T, N, 3) -> (B, T, K, 3): the ``encoder_points`` the encoder reads (point_subset.py)."""
+        return encoder_view(cloud, getattr(self.config, "encoder_points", None), self.training)
 
     def _encode(self, cloud: Tensor, with_recon: bool = False) -> EncoderOutput:
-        """``encode_point_cloud`` of a (B, T, N, 3) cloud already checked (one finiteness pass a chunk)."""
+        """``encode_point_cloud`` of a (B, T, N, 3) cloud already checked (one finiteness pass a chunk) and
+        already reduced to the encoder's points (``encoder_view``)."""
         b, t = cloud.shape[:2]
         out = self.pc_encoder(cloud.flatten(0, 1), with_recon=with_recon)  # over (B*T, N, 3)
         recon = None if out.recon is None else out.recon.unflatten(0, (b, t))
@@ -318,7 +286,9 @@ class PointCloudDiffusionModel(DiffusionModel):
         lambda_recon = float(getattr(self.config, "lambda_recon", 0.0))
         lambda_noise = float(getattr(self.config, "lambda_noise", 1.0))
         cloud = batch[self.config.point_cloud_key]                           # (B, T, N, 3), normalised
-        enc = self.encode_point_cloud(cloud, with_recon=lambda_recon > 0)
+        check_point_cloud(cloud, self.config.point_cloud_key, self.config.num_points)
+        cloud = self.encoder_view(cloud if cloud.dim() == 4 else cloud.unsqueeze(1))  # (B, T, K, 3)
+        enc = self._encode(cloud, with_recon=lambda_recon > 0)
         loss_noise = self.noise_prediction_loss(batch, self.global_conditioning(batch, enc.global_feature))
         loss = lambda_noise * loss_noise
         info = {"loss_noise": loss_noise.item()}

@@ -27,6 +27,7 @@ import torch
 from torch import Tensor, nn
 
 from .param_watch import ParameterWatch
+from .point_subset import gather_points, random_point_indices
 
 
 class PointMLP(nn.Module):
@@ -192,16 +193,6 @@ def reconstruction_loss(points: Tensor, recon: Tensor) -> Tensor:
     return (points - recon).pow(2).sum(dim=-1).mean(dim=-1)
 
 
-def sample_point_indices(n_clouds: int, n_points: int, n_samples: int, device=None) -> Tensor:
-    """``n_samples`` distinct point indices per cloud, uniformly at random: (n_clouds, n_samples)."""
-    return torch.rand(n_clouds, n_points, device=device).argsort(dim=1)[:, :n_samples]
-
-
-def gather_points(x: Tensor, index: Tensor) -> Tensor:
-    """Rows ``index`` (B, M) of each (B, N, C) -> (B, M, C)."""
-    return x.gather(1, index.unsqueeze(-1).expand(-1, -1, x.shape[-1]))
-
-
 @dataclass
 class EncoderOutput:
     global_feature: Tensor          # (B, d) f^g: the only part that conditions the diffusion model
@@ -240,7 +231,7 @@ class U3REncoder(nn.Module):
             return EncoderOutput(global_feature=fg, recon=self.recon_head(f, z), z=z)
         # Eq. 8 as a Monte-Carlo mean over a uniform random subset of M' points per cloud (unbiased for the
         # mean over all M points); f^g, z and the attention still see every point.
-        index = sample_point_indices(points.shape[0], n_points, self.recon_points, device=points.device)
+        index = random_point_indices(points.shape[0], n_points, self.recon_points, device=points.device)
         recon = self.recon_head(gather_points(f, index), z)             # (B, M', 3)
         return EncoderOutput(global_feature=fg, recon=recon, z=z, recon_index=index)
 

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.keys import ACTION, OBS_POINT_CLOUD
+from ..core.resources import resolve_policy_path
 
 POLICY_CONFIG_MODULES = ("lerobot_telecatch.policies.dp_u3r.configuration_dp_u3r",
                          "lerobot_telecatch.policies.dp3.configuration_dp3")
@@ -41,12 +42,14 @@ def register_policy_types() -> None:
 
 
 def load_policy(path: str | Path, device: str = "cpu", n_action_steps: int | None = None,
-                name: str = "policy") -> LoadedPolicy:
-    """A saved LeRobot policy (``.../pretrained_model``: diffusion, dp3 or dp_u3r) and its processors;
-    ``n_action_steps`` overrides the actions executed per chunk."""
+                name: str = "policy", field: str = "policy_path") -> LoadedPolicy:
+    """A saved LeRobot policy (``.../pretrained_model``: diffusion, dp3 or dp_u3r; or the name of a shipped
+    one, ``dp_u3r_shadow``) and its processors; ``n_action_steps`` overrides the actions executed per chunk;
+    ``field`` names the setting in the error when ``path`` is neither."""
     from lerobot.configs.policies import PreTrainedConfig
     from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 
+    path = resolve_policy_path(path, field=field)
     register_policy_types()
     cfg = PreTrainedConfig.from_pretrained(path)
     cfg.device = device

@@ -21,8 +21,10 @@ class DPU3RConfig(PointCloudDiffusionConfig):
     attention_heads: heads of the attention module A({f_i}, f^g) -> z (Eq. 7).
     recon_hidden: width of the reconstruction head p^ = R(f_i, z).
     recon_points: points per cloud the reconstruction head predicts in a training step, drawn uniformly
-        at random each step (Eq. 8 as an unbiased Monte-Carlo mean); None = all 1300. 256 by default:
-        the head over all 2 x 1300 points per sample was a third of a CPU training step (BENCHMARKS.md).
+        at random each step among the ``encoder_points`` the encoder read (Eq. 8 as an unbiased Monte-Carlo
+        mean); None = all of them. 256 by default (the head over all 2 x 1300 points per sample was a third
+        of a CPU training step); configs/policies/dp_u3r.json sets 128 with 256 encoder points, where the
+        head is the largest part of a step after the UNet (BENCHMARKS.md, issue 13).
     """
 
     point_mlp_dims: tuple[int, ...] = (32, 256)

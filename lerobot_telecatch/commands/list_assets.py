@@ -24,11 +24,11 @@ class ListConfig:
 
 def checkpoint_rows() -> list[dict]:
     """The shipped checkpoints: PPO experts (``expert.safetensors``) and LeRobot policies (``config.json``)."""
-    rows = []
+    rows, policies = [], set(shipped_policy_names())
     for folder in sorted(p for p in package_file("checkpoints").iterdir() if p.is_dir()):
         if (folder / "expert.safetensors").is_file():
             rows.append({"name": folder.name, "kind": "expert (PPO)", "path": str(folder)})
-        elif folder.name in shipped_policy_names():
+        elif folder.name in policies:
             kind = json.loads((folder / "config.json").read_text()).get("type", "policy")
             rows.append({"name": folder.name, "kind": f"policy ({kind})", "path": str(folder)})
     return rows

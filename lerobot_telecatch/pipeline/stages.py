@@ -11,7 +11,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from ..core.resources import config_path, package_file, shipped_policy_names
+from ..core.resources import config_path, resolve_policy_path, shipped_policy_names
 from .config import PipelineConfig
 from .train_log import last_progress, parse_train_log, write_curves
 
@@ -28,7 +28,7 @@ def shipped_policies(cfg: PipelineConfig, hand: str) -> dict[str, str]:
     name = f"dp_u3r_{hand}"
     if not cfg.evaluate.shipped_policy or name not in shipped_policy_names():
         return {}
-    return {SHIPPED_LABEL: str(package_file(f"checkpoints/{name}"))}
+    return {SHIPPED_LABEL: str(resolve_policy_path(name))}
 
 
 def dataset_repo_id(cfg: PipelineConfig, hand: str) -> str:

@@ -210,9 +210,7 @@ class PointCloudDiffusionModel(DiffusionModel):
     def point_features(self, cloud: Tensor) -> Tensor:
         """f^g of each frame, (B, T, N, 3) normalised clouds -> (B, T, d); at inference with
         ``cache_frame_features`` a frame already encoded (same content, same encoder weights) is reused."""
-        check_point_cloud(cloud, self.config.point_cloud_key, self.config.num_points)
-        if cloud.dim() == 3:
-            cloud = cloud.unsqueeze(1)
+        cloud = self._checked_frames(cloud)
         if not self._use_frame_cache():
             return self._encode(self.encoder_view(cloud)).global_feature
         return self._frame_cache().features(cloud, lambda c: self._encode(self.encoder_view(c)).global_feature)
@@ -225,10 +223,12 @@ class PointCloudDiffusionModel(DiffusionModel):
     def encode_point_cloud(self, cloud: Tensor, with_recon: bool = False) -> EncoderOutput:
         """(B, T, N, 3) normalised clouds -> EncoderOutput with global_feature (B, T, d)
         (and recon (B, T, N, 3) if requested)."""
+        return self._encode(self.encoder_view(self._checked_frames(cloud)), with_recon)
+
+    def _checked_frames(self, cloud: Tensor) -> Tensor:
+        """A checked (B, T, N, 3) cloud ((B, N, 3) -> (B, 1, N, 3)); one clear error otherwise."""
         check_point_cloud(cloud, self.config.point_cloud_key, self.config.num_points)
-        if cloud.dim() == 3:
-            cloud = cloud.unsqueeze(1)  # (B, N, 3) -> (B, 1, N, 3)
-        return self._encode(self.encoder_view(cloud), with_recon)
+        return cloud.unsqueeze(1) if cloud.dim() == 3 else cloud
 
     def encoder_view(self, cloud: Tensor) -> Tensor:
         """(B, T, N, 3) -> (B, T, K, 3): the ``encoder_points`` the encoder reads (point_subset.py)."""
@@ -286,8 +286,7 @@ class PointCloudDiffusionModel(DiffusionModel):
         lambda_recon = float(getattr(self.config, "lambda_recon", 0.0))
         lambda_noise = float(getattr(self.config, "lambda_noise", 1.0))
         cloud = batch[self.config.point_cloud_key]                           # (B, T, N, 3), normalised
-        check_point_cloud(cloud, self.config.point_cloud_key, self.config.num_points)
-        cloud = self.encoder_view(cloud if cloud.dim() == 4 else cloud.unsqueeze(1))  # (B, T, K, 3)
+        cloud = self.encoder_view(self._checked_frames(cloud))              # (B, T, K, 3)
         enc = self._encode(cloud, with_recon=lambda_recon > 0)
         loss_noise = self.noise_prediction_loss(batch, self.global_conditioning(batch, enc.global_feature))
         loss = lambda_noise * loss_noise

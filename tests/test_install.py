@@ -69,7 +69,8 @@ if pipeline.returncode == 0:
     frame = ds[len(ds) - 1]
     report["dataset"] = {"outputs": collected, "len": len(ds), "episodes": ds.num_episodes,
                          "cloud_shape": list(frame["observation.point_cloud"].shape),
-                         "state_shape": list(frame["observation.state"].shape)}
+                         "state_shape": list(frame["observation.state"].shape),
+                         "env_state_shape": list(frame["observation.environment_state"].shape)}
 print("REPORT=" + json.dumps(report))
 '''
 
@@ -144,7 +145,7 @@ def test_installed_wheels_work_outside_the_checkout(installed, tmp_path):
 
     pipeline_cmd = [telecatch, "pipeline", "--preset=demo", "--stop_after=collect", f"--out={out}",
                     "--collect.objects=[ball]", "--collect.episodes_per_object=2", "--collect.workers=1",
-                    "--progress=false"]
+                    "--collect.object_state=tracked", "--progress=false"]
     expect = {"pipeline_cmd": pipeline_cmd, "names": ["expert", "operators", "pipeline", "policies"]}
     run = subprocess.run([sys.executable, "-c", CHECK_SCRIPT, str(site), str(out), json.dumps(expect)], cwd=elsewhere,
                          env=env, capture_output=True, text=True, timeout=900)
@@ -177,6 +178,7 @@ def test_installed_wheels_work_outside_the_checkout(installed, tmp_path):
     assert dataset["episodes"] == dataset["outputs"]["episodes"] == 2
     assert dataset["len"] == dataset["outputs"]["frames"] > 0
     assert dataset["cloud_shape"][1] == 3 and len(dataset["state_shape"]) == 1
+    assert dataset["env_state_shape"] == [24]  # --collect.object_state=tracked reached the collector
     assert Path(dataset["outputs"]["root"]).resolve().is_relative_to(out.resolve())
     assert not list(elsewhere.iterdir()), "the run wrote into the working directory"
 

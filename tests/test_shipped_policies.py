@@ -62,6 +62,8 @@ def test_a_shipped_policy_is_found_by_name_and_a_bad_name_or_folder_is_refused(t
         resolve_policy_path("dp_u3r_nohand", field="policies.DP-U3R")
     with pytest.raises(ValueError, match=r"`policy_path`=.*no config.json"):
         resolve_policy_path(tmp_path, field="policy_path")
+    with pytest.raises(ValueError, match=r"`policies.a \(b`=None.*quote the label"):  # '{a (b, c): x}' parsed
+        resolve_policy_path(None, field="policies.a (b")
 
 
 def _env() -> dict:

@@ -11,6 +11,7 @@ from . import sim_state as S
 from .actions import validate_action
 from .config import CatchConfig, make_config
 from .hands import FINGER_NAMES
+from .object_state import ObjectTracker, env_state_names, observed_state
 from .objects.base import ObjectModel
 from .placement import place_object
 from .point_cloud import CameraConfig, DepthCamera
@@ -38,8 +39,10 @@ class TelecatchEnv(gym.Env):
     """Catch a free-falling or thrown object with a palm-up dexterous hand.
 
     Observation (dict): ``agent_pos`` = base qpos (6) + hand joint qpos (J); ``environment_state`` =
-    object pos/quat/lin-vel/ang-vel, palm pos, 5 fingertip positions (31, names in ENV_STATE_NAMES);
-    ``point_cloud`` = (n_points, 3) depth-camera points in the world frame (m).
+    object pos/quat/lin-vel/ang-vel, palm pos, 5 fingertip positions (31, names in ENV_STATE_NAMES) with
+    ``object_state="privileged"``; the tracker's object position and velocity and the palm and fingertips (24)
+    with ``"tracked"``; the palm and fingertips (18) with ``"none"`` (``object_state.py``; names in
+    ``env_state_names``); ``point_cloud`` = (n_points, 3) depth-camera points in the world frame (m).
     Action: normalised targets in [-1, 1] for the 6 base joints (x, y, z, roll, pitch, yaw) then
     every hand actuator; 0 = the middle of each actuator's range.
     """
@@ -49,10 +52,12 @@ class TelecatchEnv(gym.Env):
     def __init__(self, hand: str = "shadow", object: str | ObjectModel = "ball", launch_mode: str | None = None,
                  episode_steps: int | None = None, point_cloud: bool | None = None, randomize: bool | None = None,
                  render_mode: str | None = "rgb_array", config: CatchConfig | None = None,
-                 camera: CameraConfig = CameraConfig(), reward_coefficients: RewardCoefficients = RewardCoefficients()):
+                 camera: CameraConfig = CameraConfig(), reward_coefficients: RewardCoefficients = RewardCoefficients(),
+                 object_state: str | None = None):
         obj_model = object if isinstance(object, ObjectModel) else None
         obj_name = object.name if obj_model is not None else object
-        self.cfg = make_config(hand, obj_name, launch_mode, episode_steps, point_cloud, randomize, config)
+        self.cfg = make_config(hand, obj_name, launch_mode, episode_steps, point_cloud, randomize, config,
+                               object_state)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode={render_mode!r}; expected 'rgb_array' or None")
         self.render_mode = render_mode
@@ -66,7 +71,8 @@ class TelecatchEnv(gym.Env):
         n_state = N_BASE + len(self.idx.hand_qpos)
         spaces = {
             "agent_pos": gym.spaces.Box(-np.inf, np.inf, shape=(n_state,), dtype=np.float32),
-            "environment_state": gym.spaces.Box(-np.inf, np.inf, shape=(ENV_STATE_DIM,), dtype=np.float32),
+            "environment_state": gym.spaces.Box(-np.inf, np.inf, shape=(len(self.env_state_names),),
+                                                dtype=np.float32),
         }
         if self.cfg.point_cloud:
             spaces["point_cloud"] = gym.spaces.Box(-np.inf, np.inf, shape=(self.cfg.n_points, 3), dtype=np.float32)
@@ -75,6 +81,9 @@ class TelecatchEnv(gym.Env):
         self._max_episode_steps = self.cfg.episode_steps  # read by lerobot-eval through env.call
         self._cloud_rng = None     # the point cloud's resampling stream, spawned from np_random per seed
         self._cloud_parent = None  # the np_random it was spawned from
+        # the object_state="tracked" estimate (object_state.py); its own stream, spawned after the cloud's
+        self.tracker = (ObjectTracker(self.cfg.tracker, 1.0 / self.cfg.control_hz)
+                        if self.cfg.object_state == "tracked" else None)
         self._setup_fast_paths()
         self._reset_state()
 
@@ -153,6 +162,11 @@ class TelecatchEnv(gym.Env):
     def action_names(self) -> list[str]:
         return list(self.idx.actuator_names)
 
+    @property
+    def env_state_names(self) -> tuple[str, ...]:
+        """Names of the ``environment_state`` observation in this env's ``object_state`` setting."""
+        return env_state_names(self.cfg.object_state, ENV_STATE_NAMES)
+
     def _reset_state(self) -> None:
         self.step_count = 0
         self.hold_streak = 0
@@ -186,6 +200,8 @@ class TelecatchEnv(gym.Env):
         self.last_launch = launch
         self.palm_z0 = float(S.palm_pos(d, idx)[2])
         self.target_quat = launch.quat.copy()
+        if self.tracker is not None:
+            self.tracker.reset(_spawn(rng), launch.pos)  # spawned after the cloud's: neither shifts the other
         return self._observation(), self._info(n_contacts=0, holding=False)
 
     def _place_object(self, pos, quat, lin_vel, ang_vel, positions_only: bool = False) -> None:
@@ -205,6 +221,8 @@ class TelecatchEnv(gym.Env):
         self.step_count += 1
         n_contacts, on_floor = self._object_contacts()
         state = self._read_state()
+        if self.tracker is not None:
+            self.tracker.update(state[0:3])
         st = state.tolist()
         succ = self.cfg.success
         dropped_now = not self.dropped and is_dropped(st[2], self.palm_z0, on_floor, succ)
@@ -291,6 +309,9 @@ class TelecatchEnv(gym.Env):
         if state is None:
             state = self._read_state()
         agent = self._v_agent_qpos if self._v_agent_qpos is not None else self._v_qpos.take(self._agent_qpos)
+        if self.cfg.object_state != "privileged":
+            t = self.tracker
+            state = observed_state(self.cfg.object_state, state, t and t.position, t and t.velocity)
         obs = {"agent_pos": agent.astype(_FLOAT32), "environment_state": state.astype(_FLOAT32)}
         if self.camera is not None:
             if self._cloud_rng is None:  # observed before the first reset
@@ -307,6 +328,7 @@ class TelecatchEnv(gym.Env):
                 "environment_state": env_state.astype(np.float32)}
 
     def environment_state(self) -> np.ndarray:
+        """The simulator's privileged state (31, ENV_STATE_NAMES) in every ``object_state`` setting."""
         return self._read_state()
 
     def _info(self, n_contacts: int, holding: bool, distance: float | None = None) -> dict:

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
+from .object_state import TrackerConfig, check_object_state
+
 LAUNCH_MODES = ("drop", "throw_x", "throw")
 
 
@@ -69,6 +71,10 @@ class CatchConfig:
     launch: LaunchConfig = field(default_factory=LaunchConfig)
     randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
     success: SuccessConfig = field(default_factory=SuccessConfig)
+    # what the environment_state observation tells about the object: privileged | tracked | none
+    # (object_state.py); the tracker's noise, latency and dropouts for "tracked"
+    object_state: str = "privileged"
+    tracker: TrackerConfig = field(default_factory=TrackerConfig)
     render_width: int = 320
     render_height: int = 240
     # False drops the hand's visual-only meshes (they never collide): smaller, faster models for
@@ -76,6 +82,7 @@ class CatchConfig:
     visual_meshes: bool = True
 
     def __post_init__(self) -> None:
+        check_object_state(self.object_state)
         if self.launch.mode not in LAUNCH_MODES:
             raise ValueError(f"launch.mode={self.launch.mode!r}; expected one of {LAUNCH_MODES}")
         steps = self.control_hz * self.physics_dt
@@ -103,7 +110,8 @@ def headless_config(launch_mode: str = "throw") -> CatchConfig:
 
 def make_config(hand: str = "shadow", object: str = "ball", launch_mode: str | None = None,
                 episode_steps: int | None = None, point_cloud: bool | None = None,
-                randomize: bool | None = None, config: CatchConfig | None = None) -> CatchConfig:
+                randomize: bool | None = None, config: CatchConfig | None = None,
+                object_state: str | None = None) -> CatchConfig:
     """``config`` (default ``CatchConfig()``) with the env's keyword arguments applied (None: keep)."""
     cfg = config if config is not None else CatchConfig()
     cfg = replace(cfg, hand=hand, object=object)
@@ -115,4 +123,6 @@ def make_config(hand: str = "shadow", object: str = "ball", launch_mode: str | N
         cfg = replace(cfg, point_cloud=point_cloud)
     if randomize is not None:
         cfg = replace(cfg, randomization=replace(cfg.randomization, enabled=randomize))
+    if object_state is not None:
+        cfg = replace(cfg, object_state=object_state)
     return cfg

@@ -17,8 +17,9 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 
-from .catch_env import ENV_STATE_DIM
+from .catch_env import ENV_STATE_NAMES
 from .hands import get_hand
+from .object_state import check_object_state, env_state_names
 
 OBS_POINT_CLOUD = "observation.point_cloud"
 TELEOP_ENV_ID = "lerobot_telecatch/CatchTeleop-v0"  # registered by lerobot_telecatch.daim.operator_env
@@ -51,6 +52,11 @@ class TelecatchEnvConfig(EnvConfig):
     point_cloud: bool = True
     randomize: bool = True
     render_mode: str = "rgb_array"
+    # what observation.environment_state tells about the object (lerobot_env_telecatch/object_state.py):
+    # privileged (the sim's pose and velocities, 31) | tracked (a tracker's noisy, late position and its
+    # finite-difference velocity, 24) | none (palm and fingertips only, 18). A policy is evaluated in the
+    # setting it was trained in (its input shape says which).
+    object_state: str = "privileged"
     # Teleoperation (needs lerobot-telecatch: lerobot_telecatch/daim/operator_env.py): a synthetic profile
     # (novice/expert/ideal or a JSON path), "udp[:PORT]" or "replay:PATH" adds observation.teleop_action /
     # teleop_valid / object_dynamics; operator_drives=True executes the operator's action (Tele-Pure).
@@ -82,10 +88,12 @@ class TelecatchEnvConfig(EnvConfig):
         if self.intent and not self.operator:
             raise ValueError(f"intent={self.intent!r} is the operator's goal: set an operator too "
                              "(e.g. --env.operator=novice)")
+        check_object_state(self.object_state, "--env.object_state")
         n_action, n_state = hand_sizes(self.hand)
         self.features.setdefault(ACTION, PolicyFeature(type=FeatureType.ACTION, shape=(n_action,)))
         self.features.setdefault("agent_pos", PolicyFeature(type=FeatureType.STATE, shape=(n_state,)))
-        self.features.setdefault("environment_state", PolicyFeature(type=FeatureType.ENV, shape=(ENV_STATE_DIM,)))
+        env_dim = len(env_state_names(self.object_state, ENV_STATE_NAMES))
+        self.features.setdefault("environment_state", PolicyFeature(type=FeatureType.ENV, shape=(env_dim,)))
         if self.point_cloud:
             self.features.setdefault("point_cloud", PolicyFeature(type=FeatureType.STATE, shape=(1300, 3)))
 
@@ -115,6 +123,7 @@ class TelecatchEnvConfig(EnvConfig):
             "point_cloud": self.point_cloud,
             "randomize": self.randomize,
             "render_mode": self.render_mode,
+            "object_state": self.object_state,
         }
 
     def _operator_kwargs(self) -> dict:

@@ -1,7 +1,8 @@
 """The LeRobotDataset v3 schema of Tele-Catch demonstrations (one definition, used by every writer).
 
 Per frame: ``observation.state`` (base + hand joint positions), ``observation.environment_state``
-(object pose and velocities, palm and fingertip positions: ENV_STATE_NAMES), ``observation.point_cloud``
+(object pose and velocities, palm and fingertip positions: ENV_STATE_NAMES; in the ``tracked`` / ``none``
+settings the env's ``env_state_names``, lerobot_env_telecatch/object_state.py), ``observation.point_cloud``
 (1300 x 3, world frame, m), ``action`` (normalised actuator targets in [-1, 1]), ``next.reward``,
 ``next.success``, ``next.done``, and ``episode_split`` (0 = train, 1 = val, constant per episode).
 Episode metadata (hand, object, seed, launch mode, split) is kept in ``meta/telecatch_episodes.jsonl``.
@@ -32,12 +33,14 @@ CLOUD_GRID_M = 2.0 ** -10        # the stored cloud's grid (m): at most CLOUD_GR
 LEROBOT_DEFAULT_KEYS = ("timestamp", "frame_index", "episode_index", "index", "task_index")
 
 
-def dataset_features(state_names: list[str], action_names: list[str], n_points: int = 1300) -> dict:
-    """LeRobot ``features`` for ``LeRobotDataset.create``; ``n_points=0``: no point-cloud column."""
+def dataset_features(state_names: list[str], action_names: list[str], n_points: int = 1300,
+                     env_state_names: tuple[str, ...] | list[str] = ENV_STATE_NAMES) -> dict:
+    """LeRobot ``features`` for ``LeRobotDataset.create``; ``n_points=0``: no point-cloud column;
+    ``env_state_names``: the environment state's (the privileged 31 unless the env's setting says otherwise)."""
     cloud = {OBS_POINT_CLOUD: {"dtype": "float32", "shape": (n_points, 3), "names": ["points", "xyz"]}} if n_points else {}
     return {
         OBS_STATE: {"dtype": "float32", "shape": (len(state_names),), "names": list(state_names)},
-        OBS_ENV_STATE: {"dtype": "float32", "shape": (len(ENV_STATE_NAMES),), "names": list(ENV_STATE_NAMES)},
+        OBS_ENV_STATE: {"dtype": "float32", "shape": (len(env_state_names),), "names": list(env_state_names)},
         **cloud,
         ACTION: {"dtype": "float32", "shape": (len(action_names),), "names": list(action_names)},
         "next.reward": {"dtype": "float32", "shape": (1,), "names": None},
@@ -83,14 +86,19 @@ def make_frame(obs: dict, action: np.ndarray, reward: float, success: bool, done
 
 def matches_schema(features: dict) -> bool:
     """True when ``features`` (a dataset's, LeRobot's defaults included) are exactly this schema's keys,
-    dtypes and shapes, for any state / action size and number of points."""
+    dtypes and shapes, for any state / action size, number of points and object-state setting."""
     try:
-        expected = dataset_features(features[OBS_STATE]["names"] or [""] * features[OBS_STATE]["shape"][0],
-                                    features[ACTION]["names"] or [""] * features[ACTION]["shape"][0],
-                                    n_points=int(features[OBS_POINT_CLOUD]["shape"][0]))
+        expected = dataset_features(_names(features, OBS_STATE), _names(features, ACTION),
+                                    n_points=int(features[OBS_POINT_CLOUD]["shape"][0]),
+                                    env_state_names=_names(features, OBS_ENV_STATE))
     except (KeyError, TypeError, IndexError):
         return False
     if set(features) - set(LEROBOT_DEFAULT_KEYS) != set(expected):
         return False
     return all(features[k]["dtype"] == ft["dtype"] and tuple(features[k]["shape"]) == tuple(ft["shape"])
                for k, ft in expected.items())
+
+
+def _names(features: dict, key: str) -> list[str]:
+    """A feature's names, or one blank name per element where it has none."""
+    return features[key]["names"] or [""] * features[key]["shape"][0]

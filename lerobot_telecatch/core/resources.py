@@ -74,6 +74,10 @@ def shipped_policy_names() -> list[str]:
 def resolve_policy_path(path_or_name: str | Path, field: str = "policy") -> Path:
     """A LeRobot ``pretrained_model`` folder: an existing path as given, else a shipped policy by name
     (``"dp_u3r_shadow"``). Raises one ValueError naming ``field`` and the expected forms."""
+    if not path_or_name:  # e.g. a dict entry '{a (b, c): path}' whose comma split the key: a value of None
+        raise ValueError(f"`{field}`={path_or_name!r}: expected a pretrained_model folder or one of "
+                         f"{shipped_policy_names()} (in a --policies='{{LABEL: path}}' mapping, a comma or colon "
+                         "inside a label splits it: quote the label)")
     path = Path(path_or_name).expanduser()
     if path.exists():
         if not (path / "config.json").is_file():

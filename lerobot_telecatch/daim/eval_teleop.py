@@ -46,6 +46,11 @@ class EvalTeleopConfig:
     operator: str = "novice"
     operator_seed: int = 0
     launch_mode: str = "throw"
+    # what observation.environment_state tells the policy (lerobot_env_telecatch/object_state.py): None = each
+    # policy in the setting it was trained in (its input size says which), so privileged and tracked
+    # checkpoints compare on the same seeds in one run; privileged | tracked | none: all, and an error for a
+    # policy trained otherwise. Tele-Pure and the baselines do not read it.
+    object_state: str | None = None
     episode_length: int | None = None      # None: the env's 50, or the intent's episode_steps (75)
     intent: str | None = None              # "lift": the operator pursues a goal only it knows (intent.py)
     # checkpoints: name -> pretrained path (a LeRobot policy dir: diffusion, dp3 or dp_u3r)
@@ -118,13 +123,25 @@ def episode_steps(cfg: EvalTeleopConfig) -> int | None:
     return spec.episode_steps if spec is not None else None
 
 
-def make_env(cfg: EvalTeleopConfig, obj: str, drives: bool, point_cloud: bool, render: bool = False):
+def make_env(cfg: EvalTeleopConfig, obj: str, drives: bool, point_cloud: bool, render: bool = False,
+             object_state: str = "privileged"):
     from .operator_env import make_teleop_env
 
     return make_teleop_env(operator=cfg.operator, operator_seed=cfg.operator_seed, operator_drives=drives,
                            hand=cfg.hand, object=obj, launch_mode=cfg.launch_mode,
                            episode_steps=episode_steps(cfg), point_cloud=point_cloud, intent=cfg.intent,
-                           render_mode="rgb_array" if render else None)
+                           render_mode="rgb_array" if render else None, object_state=object_state)
+
+
+def policy_object_state(cfg: EvalTeleopConfig, lp: LoadedPolicy | None) -> str:
+    """The env setting a method runs in: its policy's (checked against ``cfg.object_state`` when set)."""
+    if lp is None:
+        return cfg.object_state or "privileged"
+    if cfg.object_state is not None and cfg.object_state != lp.object_state:
+        raise ValueError(f"object_state={cfg.object_state!r}, but policies.{lp.name} was trained with "
+                         f"object_state={lp.object_state!r} (its environment_state input size); leave "
+                         "object_state unset to run each policy in its own setting")
+    return lp.object_state
 
 
 def episode_seed(cfg: EvalTeleopConfig, object_index: int, trial: int) -> int:
@@ -236,6 +253,10 @@ def evaluate(cfg: EvalTeleopConfig) -> dict:
     from tqdm import tqdm
 
     objects = resolve_objects(cfg.objects)
+    if cfg.object_state is not None:
+        from lerobot_env_telecatch.object_state import check_object_state
+
+        check_object_state(cfg.object_state, "object_state")
     if cfg.policy_delay_ticks not in (0, 1):
         raise ValueError(f"policy_delay_ticks must be 0 or 1, got {cfg.policy_delay_ticks!r}")
     n_action_steps = 2 if cfg.policy_delay_ticks else cfg.n_action_steps  # the delayed schedule re-plans every tick
@@ -254,7 +275,8 @@ def evaluate(cfg: EvalTeleopConfig) -> dict:
         bar.set_postfix_str(method.label)
         for oi, obj in enumerate(objects):
             drives = lp is None and method.baseline is None
-            env = make_env(cfg, obj, drives=drives, point_cloud=bool(lp and lp.needs_point_cloud))
+            env = make_env(cfg, obj, drives=drives, point_cloud=bool(lp and lp.needs_point_cloud),
+                           object_state=policy_object_state(cfg, lp))
             baseline = baseline_policy(method.baseline, env) if method.baseline else None
             outcomes = []
             for k in range(cfg.trials):
@@ -266,6 +288,7 @@ def evaluate(cfg: EvalTeleopConfig) -> dict:
             episodes += outcomes
         total = Rate(sum(r["successes"] for r in per_obj.values()), sum(r["trials"] for r in per_obj.values()))
         results["methods"][method.label] = {"objects": per_obj, "mean": total.as_dict(), "agency": summarise(episodes),
+                                            "object_state": policy_object_state(cfg, lp),
                                             "seconds": round(time.perf_counter() - t0, 1)}
         results.setdefault("episodes", {})[method.label] = episodes
         _log.info("%s: %s", method.label, total.fmt())
@@ -319,6 +342,7 @@ def plot(results: dict, path: Path) -> None:
     means = [results["methods"][k]["mean"] for k in labels]
     rate = np.array([100 * m["rate"] for m in means])
     err = np.array([[100 * (m["rate"] - m["ci95_low"]) for m in means], [100 * (m["ci95_high"] - m["rate"]) for m in means]])
+    err = err.clip(min=0.0)  # a 0% or 100% rate's bound equals it up to round-off (which may come out negative)
     fig, ax = plt.subplots(figsize=(max(4, 1.2 * len(labels)), 3.5))
     ax.bar(range(len(labels)), rate, yerr=err, capsize=4, color="#4a78b5")
     ax.set_xticks(range(len(labels)), labels, rotation=30, ha="right")

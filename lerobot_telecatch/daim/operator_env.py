@@ -16,6 +16,13 @@ plugin discovery does it through ``lerobot_telecatch.plugins``), i.e. ``Telecatc
                        finite differences, NaN until two were seen; ``RelativeMotion``): what the
                        ``handover`` mixer reads to tell "secure in the hand" from "in flight"
 
+In the env's ``object_state="tracked"`` / ``"none"`` settings (lerobot_env_telecatch/object_state.py) the
+simulator's object state never reaches DAIM: ``object_dynamics`` is the tracker's finite-difference velocity
+with the angular velocity a tracker does not give counted as 0 (``tracked``), or unknown (NaN: the policy
+alone, ``none``), and ``object_relative`` comes from the tracked position (NaN with ``none``), whatever
+``operator_dynamics`` says. The synthetic operator still sees the real object (a person looks at the scene):
+it is given the simulator's state.
+
 Operators: a synthetic profile name or JSON path (``novice``, ``expert``, ``ideal``), ``udp`` /
 ``udp:PORT`` (a live glove, protocol v1 on 127.0.0.1), ``replay:PATH`` (a recorded glove stream).
 With ``operator_drives=True`` the env executes the operator's reference instead of the policy's action
@@ -34,11 +41,12 @@ from ..core.geometry import quat_conj, quat_mul, rotation_vector
 from ..core.keys import ENV_STATE, OBJECT_DYNAMICS, OBJECT_RELATIVE, TELEOP_ACTION, TELEOP_VALID
 from .action_log import ActionLog
 from .intent import IntentFollower, get_intent
-from .operator_models import OBJ_POS, PALM_POS
+from .operator_models import OBJ_POS
 from .teleoperators import episode_seed, make_env_operator  # noqa: F401  (episode_seed: re-exported)
 
 TELEOP_ENTRY_POINT = "lerobot_telecatch.daim.operator_env:make_teleop_env"
 DYNAMICS_SOURCES = ("sim", "estimate")
+TRACKED_POS, TRACKED_VEL = slice(0, 3), slice(3, 6)  # in the tracked environment_state (object_state.py)
 
 
 def register() -> None:
@@ -121,6 +129,7 @@ class OperatorWrapper(gym.Wrapper):
         self.operator_seed = operator_seed
         self.operator_drives = operator_drives
         self.operator_dynamics = operator_dynamics
+        self.object_state = getattr(base.cfg, "object_state", "privileged")
         self.operator = make_operator(operator, env, seed=operator_seed)
         self.intent = get_intent(intent)
         if self.intent is not None and not hasattr(self.operator, "set_intent"):
@@ -141,22 +150,36 @@ class OperatorWrapper(gym.Wrapper):
         self._valid = False
 
     def _augment(self, obs: dict) -> dict:
-        ref = self.operator.reference(obs)
+        base = self.env.unwrapped
+        seen = (obs if self.object_state == "privileged"
+                else {**obs, ENV_STATE: base.environment_state().astype(np.float32)})
+        ref = self.operator.reference(seen)  # the operator sees the real scene
         self._valid = ref is not None and bool(np.isfinite(ref).all())
         self._reference = (np.clip(ref, -1.0, 1.0).astype(np.float32) if self._valid
                            else np.zeros_like(self._reference))
-        env_state = np.asarray(obs[ENV_STATE], dtype=np.float64)
-        if self.operator_dynamics == "sim":
-            dyn = env_state[7:13]
-        else:
-            dyn = self.estimator.update(env_state[0:3], env_state[3:7])
+        observed = np.asarray(obs[ENV_STATE], dtype=np.float64)  # what the policy is given
         out = dict(obs)
         out[TELEOP_ACTION] = self._reference.copy()
         out[TELEOP_VALID] = np.array([1.0 if self._valid else 0.0], dtype=np.float32)
-        out[OBJECT_DYNAMICS] = dyn.astype(np.float32)
-        palm_rot = self.env.unwrapped.data.site_xmat[self.env.unwrapped.idx.palm_site]  # (9,) the palm's axes
-        out[OBJECT_RELATIVE] = self.relative.update(env_state[OBJ_POS], env_state[PALM_POS], palm_rot).astype(np.float32)
+        out[OBJECT_DYNAMICS] = self._dynamics(observed).astype(np.float32)
+        if self.object_state == "none":
+            out[OBJECT_RELATIVE] = np.full(4, np.nan, dtype=np.float32)
+        else:
+            obj_pos = observed[TRACKED_POS] if self.object_state == "tracked" else observed[OBJ_POS]
+            # the palm's pose: the hand's forward kinematics (proprioception, in every setting)
+            palm_pos, palm_rot = base.data.site_xpos[base.idx.palm_site], base.data.site_xmat[base.idx.palm_site]
+            out[OBJECT_RELATIVE] = self.relative.update(obj_pos, palm_pos, palm_rot).astype(np.float32)
         return out
+
+    def _dynamics(self, observed: np.ndarray) -> np.ndarray:
+        """(6,) object linear and angular velocity for DAIM from the observed ``environment_state``."""
+        if self.object_state == "tracked":
+            return np.concatenate([observed[TRACKED_VEL], np.zeros(3)])  # a tracker gives no spin: counted as 0
+        if self.object_state == "none":
+            return np.full(6, np.nan)                                    # unknown: the policy alone
+        if self.operator_dynamics == "sim":
+            return observed[7:13]
+        return self.estimator.update(observed[0:3], observed[3:7])
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         obs, info = self.env.reset(seed=seed, options=options)

@@ -134,7 +134,8 @@ def _merge_and_describe(cfg: CollectConfig, root: Path, work: WorkDir, units: li
 def _features(cfg: CollectConfig) -> dict:
     env = make_env(cfg, cfg.objects[0])
     try:
-        return dataset_features(env.state_names, env.action_names, n_points=env.cfg.n_points)
+        return dataset_features(env.state_names, env.action_names, n_points=env.cfg.n_points,
+                                env_state_names=env.env_state_names)
     finally:
         env.close()
 

@@ -11,7 +11,8 @@ from .shards import n_val_episodes
 
 # settings that change the data: a --resume must use the same values
 FINGERPRINT_FIELDS = ("repo_id", "hand", "objects", "episodes_per_object", "val_fraction", "delta", "keep_all",
-                      "max_attempts", "seed", "launch_mode", "episode_steps", "randomize", "shard_episodes")
+                      "max_attempts", "seed", "launch_mode", "episode_steps", "randomize", "shard_episodes",
+                      "object_state")
 
 
 @dataclass
@@ -30,6 +31,10 @@ class CollectConfig:
     launch_mode: str = "throw"        # drop | throw_x | throw
     episode_steps: int = 50           # the paper's episodeLength
     randomize: bool = True            # the paper's domain randomisation
+    # what observation.environment_state records: privileged | tracked | none (lerobot_env_telecatch/
+    # object_state.py). The expert acts on the privileged state in every setting, so a seed gives the same
+    # episodes (launches, actions) whichever is recorded.
+    object_state: str = "privileged"
     workers: int = 1                  # worker processes (1 = collect in this process)
     num_nodes: int = 1                # split the units over this many machines (each runs one node_index) ...
     node_index: int = 0               # ... then `--resume` on a folder holding all their <root>.parts merges
@@ -45,6 +50,7 @@ class CollectConfig:
 
 def check_config(cfg: CollectConfig, objects: list[str]) -> None:
     """One clear error for the first bad setting (objects: the resolved list)."""
+    from lerobot_env_telecatch.object_state import check_object_state
     from lerobot_env_telecatch.objects import get_object
 
     for name in objects:
@@ -58,6 +64,7 @@ def check_config(cfg: CollectConfig, objects: list[str]) -> None:
     if cfg.max_attempts < 1:
         raise ValueError(f"max_attempts={cfg.max_attempts}; expected >= 1")
     n_val_episodes(cfg.episodes_per_object, cfg.val_fraction)  # validates val_fraction
+    check_object_state(cfg.object_state, "object_state")
 
 
 def resolve_checkpoint(cfg: CollectConfig) -> Path:
@@ -85,6 +92,7 @@ def catch_config(cfg: CollectConfig, object_name: str):
                         visual_meshes=False)
     catch.launch.mode = cfg.launch_mode
     catch.randomization.enabled = cfg.randomize
+    catch.object_state = cfg.object_state
     catch.__post_init__()  # validate the launch mode / episode length
     return catch
 

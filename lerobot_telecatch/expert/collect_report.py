@@ -90,7 +90,8 @@ def _collection(cfg: CollectConfig, checkpoint: Path, expert_meta: ExpertMeta, e
     n_val = n_val_episodes(cfg.episodes_per_object, cfg.val_fraction)
     return {
         "settings": {k: v for k, v in asdict(cfg).items() if k not in RUN_ONLY_SETTINGS},
-        "hand": cfg.hand, "objects": cfg.objects, "tasks": {name: get_object(name).task for name in cfg.objects},
+        "hand": cfg.hand, "objects": cfg.objects, "object_state": cfg.object_state,
+        "tasks": {name: get_object(name).task for name in cfg.objects},
         "fps": FPS,
         "split": {"column": "episode_split", "values": {"0": "train", "1": "val"},
                   "train_per_object": cfg.episodes_per_object - n_val, "val_per_object": n_val},

@@ -58,7 +58,8 @@ def _slot_meta(cfg: CollectConfig, unit: Unit, slot: int, split: int) -> dict:
 def _kept_meta(env, cfg: CollectConfig, unit: Unit, slot: int, split: int, attempt: dict, verdict, info) -> dict:
     launch = env.last_launch
     return {**_slot_meta(cfg, unit, slot, split), "attempt": attempt["attempt"], "seed": attempt["seed"],
-            "launch_mode": cfg.launch_mode, "task": env.task_description, "n_frames": attempt["n_frames"],
+            "launch_mode": cfg.launch_mode, "object_state": cfg.object_state, "task": env.task_description,
+            "n_frames": attempt["n_frames"],
             "success": bool(info["is_success"]), "q_accepted": verdict.accepted, "dropped": verdict.dropped,
             "final_object_palm_distance": verdict.final_distance, "delta": cfg.delta,
             "launch": {k: _jsonable(getattr(launch, k)) for k in ("pos", "quat", "lin_vel", "ang_vel", "landing")},

@@ -22,6 +22,9 @@ class CollectStage:
     workers: int = 2
     seed: int = 0
     launch_mode: str = "throw"
+    # what observation.environment_state records (privileged | tracked | none; lerobot_env_telecatch/
+    # object_state.py): the policies trained on it, and their evaluation, are in that setting
+    object_state: str = "privileged"
 
 
 @dataclass

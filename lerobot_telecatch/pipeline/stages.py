@@ -55,7 +55,8 @@ def collect(cfg: PipelineConfig, hand: str, folder: Path) -> dict:
     ccfg = CollectConfig(root=str(root), repo_id=dataset_repo_id(cfg, hand), hand=hand,
                          objects=resolve_objects(cfg.collect.objects), seed=cfg.collect.seed,
                          episodes_per_object=cfg.collect.episodes_per_object, workers=cfg.collect.workers,
-                         launch_mode=cfg.collect.launch_mode, progress=cfg.progress)
+                         launch_mode=cfg.collect.launch_mode, object_state=cfg.collect.object_state,
+                         progress=cfg.progress)
     parts = Path(f"{root}.parts")
     try:  # an interrupted collection with the same settings resumes; anything else starts again
         run_collect(replace(ccfg, resume=parts.exists(), overwrite=not parts.exists()))

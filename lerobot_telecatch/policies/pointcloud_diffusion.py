@@ -47,8 +47,8 @@ from ..core.daim_config import DAIMConfig, attach_denoise_hook
 from ..core.keys import ACTION, ACTION_IS_PAD, OBS_ENV_STATE, OBS_POINT_CLOUD, OBS_STATE
 from .fast_unet import fast_conditional_sample
 from .frame_cache import FrameFeatureCache
-from .point_subset import encoder_view, gather_points
-from .pointcloud_encoder import EncoderOutput, reconstruction_loss
+from .point_subset import encoder_view
+from .pointcloud_encoder import EncoderOutput
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -292,9 +292,8 @@ class PointCloudDiffusionModel(DiffusionModel):
         loss = lambda_noise * loss_noise
         info = {"loss_noise": loss_noise.item()}
         if enc.recon is not None:
-            target = cloud if enc.recon_index is None else gather_points(
-                cloud.flatten(0, 1), enc.recon_index.flatten(0, 1)).unflatten(0, cloud.shape[:2])
-            loss_recon = reconstruction_loss(target, enc.recon).mean()      # Eq. 8, mean over (B, T)
+            index = None if enc.recon_index is None else enc.recon_index.flatten(0, 1)
+            loss_recon = self.pc_encoder.recon_loss(cloud.flatten(0, 1), enc.recon.flatten(0, 1), index).mean()
             loss = loss + lambda_recon * loss_recon
             info["loss_recon"] = loss_recon.item()
         return loss, info

@@ -5,7 +5,8 @@ Shapes: B = batch (times observation steps), N = points, C = channels, d = featu
 - ``PointMLP``: the shared per-point MLP (Linear -> LayerNorm -> ReLU per layer), (B, N, 3) -> (B, N, C).
 - ``U3REncoder`` (DP-U3R, paper Eqs. 6-8): Gaussian perturbation in training mode only, per-point
   features f_i, max-pooled global feature f^g (d = 256), an attention module A({f_i}, f^g) -> z, and a
-  reconstruction head predicting the clean cloud from z and f_i. Only f^g conditions the policy.
+  reconstruction task: per point from z and f_i (Eq. 8), or the whole cloud from z alone under a Chamfer
+  loss (``point_reconstruction.py``). Only f^g conditions the policy.
 - ``DP3Encoder`` (DP3 baseline): per-point MLP with LayerNorm, max-pool, projection + LayerNorm; no
   noise, no reconstruction.
 
@@ -27,6 +28,7 @@ import torch
 from torch import Tensor, nn
 
 from .param_watch import ParameterWatch
+from .point_reconstruction import DEFAULT_DECODED_POINTS, RECONSTRUCTIONS, GlobalPointDecoder, chamfer_distance
 from .point_subset import gather_points, random_point_indices
 
 
@@ -205,13 +207,20 @@ class U3REncoder(nn.Module):
     """DP-U3R's unsupervised 3D representation encoder."""
 
     def __init__(self, dims: tuple[int, ...] = (64, 128, 256), noise_std: float = 0.01, n_heads: int = 4,
-                 recon_hidden: int = 128, recon_points: int | None = None):
+                 recon_hidden: int = 128, recon_points: int | None = None, reconstruction: str = "per_point"):
         super().__init__()
+        if reconstruction not in RECONSTRUCTIONS:
+            raise ValueError(f"reconstruction={reconstruction!r}; expected one of {RECONSTRUCTIONS}")
         self.noise_std = float(noise_std)
-        self.recon_points = recon_points  # None: all points; else a random subset per cloud (see forward)
+        self.reconstruction = reconstruction
+        # per_point: None = every point, else a random subset per cloud (see forward); chamfer: points decoded
+        self.recon_points = recon_points
         self.point_mlp = PointMLP(3, dims)
         self.attention = GlobalLocalAttention(dims[-1], n_heads)
-        self.recon_head = ReconstructionHead(dims[-1], recon_hidden)
+        if reconstruction == "chamfer":
+            self.recon_head = GlobalPointDecoder(dims[-1], recon_hidden, recon_points or DEFAULT_DECODED_POINTS)
+        else:
+            self.recon_head = ReconstructionHead(dims[-1], recon_hidden)
         self.feature_dim = dims[-1]
 
     def perturb(self, points: Tensor) -> Tensor:
@@ -226,6 +235,8 @@ class U3REncoder(nn.Module):
         f = self.point_mlp(self.perturb(points))  # (B, N, d)
         fg = max_pool_points(f)                   # (B, d)
         z = self.attention(f, fg)                  # (B, d)
+        if self.reconstruction == "chamfer":
+            return EncoderOutput(global_feature=fg, recon=self.recon_head(z), z=z)  # (B, M, 3) from z alone
         n_points = points.shape[-2]
         if self.recon_points is None or self.recon_points >= n_points:
             return EncoderOutput(global_feature=fg, recon=self.recon_head(f, z), z=z)
@@ -234,6 +245,14 @@ class U3REncoder(nn.Module):
         index = random_point_indices(points.shape[0], n_points, self.recon_points, device=points.device)
         recon = self.recon_head(gather_points(f, index), z)             # (B, M', 3)
         return EncoderOutput(global_feature=fg, recon=recon, z=z, recon_index=index)
+
+    def recon_loss(self, points: Tensor, recon: Tensor, index: Tensor | None = None) -> Tensor:
+        """The reconstruction loss per cloud against the clean ``points`` (B, N, 3) the encoder read: Eq. 8 on
+        the predicted points (``index``: which, when a subset), or the Chamfer distance. -> (B,)"""
+        if self.reconstruction == "chamfer":
+            return chamfer_distance(points, recon)
+        target = points if index is None else gather_points(points, index)
+        return reconstruction_loss(target, recon)
 
 
 class DP3Encoder(nn.Module):

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.keys import ACTION, OBS_POINT_CLOUD
+from ..core.keys import ACTION, OBS_ENV_STATE, OBS_POINT_CLOUD
 from ..core.resources import resolve_policy_path
 
 POLICY_CONFIG_MODULES = ("lerobot_telecatch.policies.dp_u3r.configuration_dp_u3r",
@@ -33,6 +33,21 @@ class LoadedPolicy:
     preprocessor: object    # env observation batch -> policy inputs (normalised, on the device)
     postprocessor: object   # normalised actions -> env units, on the CPU
     needs_point_cloud: bool
+    object_state: str = "privileged"  # the env's object_state setting the policy was trained in
+
+
+def object_state_of(input_features: dict) -> str:
+    """The ``object_state`` setting a policy was trained in, from its ``observation.environment_state``
+    input size (31 privileged, 24 tracked, 18 none). No such input, or a size of none of them (a policy of
+    another dataset): privileged, the env's default, where a wrong size then fails in the policy itself."""
+    from lerobot_env_telecatch.catch_env import ENV_STATE_NAMES
+    from lerobot_env_telecatch.object_state import OBJECT_STATE_MODES, env_state_names
+
+    feature = input_features.get(OBS_ENV_STATE)
+    if feature is None:
+        return "privileged"
+    by_size = {len(env_state_names(m, ENV_STATE_NAMES)): m for m in OBJECT_STATE_MODES}
+    return by_size.get(int(feature.shape[0]), "privileged")
 
 
 def register_policy_types() -> None:
@@ -59,7 +74,8 @@ def load_policy(path: str | Path, device: str = "cpu", n_action_steps: int | Non
     policy.eval()
     pre, post = make_pre_post_processors(cfg, pretrained_path=str(path),
                                          preprocessor_overrides={"device_processor": {"device": device}})
-    return LoadedPolicy(name, policy, pre, post, OBS_POINT_CLOUD in cfg.input_features)
+    return LoadedPolicy(name, policy, pre, post, OBS_POINT_CLOUD in cfg.input_features,
+                        object_state_of(cfg.input_features))
 
 
 def start_episode(lp: LoadedPolicy, seed: int) -> None:

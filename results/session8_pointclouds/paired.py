@@ -1,9 +1,12 @@
 """Paired comparison of two methods on the same throws (exact two-sided McNemar test on discordant pairs).
 
-    python paired.py <eval-teleop out folder>/episodes.jsonl "policy:DP-U3R" "Tele-Catch(DP-U3R)"
+    python paired.py evals/tracked_train_B/episodes.jsonl.gz "policy:DP-U3R" "Tele-Catch(DP-U3R)"
+
+(an eval-teleop ``episodes.jsonl``, or gzipped)
 """
 from __future__ import annotations
 
+import gzip
 import json
 import math
 import sys
@@ -11,7 +14,7 @@ import sys
 
 def main(path: str, first: str, second: str) -> str:
     outcome: dict[str, dict] = {}
-    for line in open(path):
+    for line in (gzip.open(path, "rt") if path.endswith(".gz") else open(path)):
         row = json.loads(line.replace("NaN", "null"))
         outcome.setdefault(row["method"], {})[(row["object"], row["seed"])] = row["success"]
     a, b = outcome[first], outcome[second]

@@ -115,10 +115,10 @@ def test_every_setting_gives_the_same_episode_and_only_the_observation_differs()
 def test_setting_names_and_lerobot_features():
     from lerobot_env_telecatch.configuration_telecatch import TelecatchEnvConfig
 
-    assert env_state_names("privileged", ENV_STATE_NAMES) == tuple(ENV_STATE_NAMES)
-    assert env_state_names("tracked", ENV_STATE_NAMES)[:3] == ("tracked_object_pos_x", "tracked_object_pos_y",
+    assert env_state_names("privileged") == tuple(ENV_STATE_NAMES)
+    assert env_state_names("tracked")[:3] == ("tracked_object_pos_x", "tracked_object_pos_y",
                                                                "tracked_object_pos_z")
-    assert env_state_names("none", ENV_STATE_NAMES) == tuple(ENV_STATE_NAMES[13:])
+    assert env_state_names("none") == tuple(ENV_STATE_NAMES[13:])
     for mode, size in (("privileged", 31), ("tracked", 24), ("none", 18)):
         cfg = TelecatchEnvConfig(object_state=mode)
         assert cfg.features["environment_state"].shape == (size,) and cfg.gym_kwargs["object_state"] == mode

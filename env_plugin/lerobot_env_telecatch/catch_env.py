@@ -10,8 +10,7 @@ import numpy as np
 from . import sim_state as S
 from .actions import validate_action
 from .config import CatchConfig, make_config
-from .hands import FINGER_NAMES
-from .object_state import ObjectTracker, env_state_names, observed_state
+from .object_state import ENV_STATE_NAMES, ObjectTracker, env_state_names, observed_state
 from .objects.base import ObjectModel
 from .placement import place_object
 from .point_cloud import CameraConfig, DepthCamera
@@ -22,12 +21,6 @@ from .rewards import FusedReward, RewardCoefficients, reward_terms
 from .scene import N_BASE, build_scene
 from .success import is_dropped, is_holding, is_success, update_hold_streak
 
-ENV_STATE_NAMES = (
-    [f"object_pos_{a}" for a in "xyz"] + [f"object_quat_{a}" for a in "wxyz"]
-    + [f"object_lin_vel_{a}" for a in "xyz"] + [f"object_ang_vel_{a}" for a in "xyz"]
-    + [f"palm_pos_{a}" for a in "xyz"]
-    + [f"{f}_tip_pos_{a}" for f in FINGER_NAMES for a in "xyz"]
-)
 ENV_STATE_DIM = len(ENV_STATE_NAMES)  # 31
 _IDENTITY_QUAT = np.array([1.0, 0.0, 0.0, 0.0])
 _FLOAT64 = np.dtype(np.float64)  # the native float64 descriptor (a singleton)
@@ -165,7 +158,7 @@ class TelecatchEnv(gym.Env):
     @property
     def env_state_names(self) -> tuple[str, ...]:
         """Names of the ``environment_state`` observation in this env's ``object_state`` setting."""
-        return env_state_names(self.cfg.object_state, ENV_STATE_NAMES)
+        return env_state_names(self.cfg.object_state)
 
     def _reset_state(self) -> None:
         self.step_count = 0

@@ -17,7 +17,6 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 
-from .catch_env import ENV_STATE_NAMES
 from .hands import get_hand
 from .object_state import check_object_state, env_state_names
 
@@ -92,7 +91,7 @@ class TelecatchEnvConfig(EnvConfig):
         n_action, n_state = hand_sizes(self.hand)
         self.features.setdefault(ACTION, PolicyFeature(type=FeatureType.ACTION, shape=(n_action,)))
         self.features.setdefault("agent_pos", PolicyFeature(type=FeatureType.STATE, shape=(n_state,)))
-        env_dim = len(env_state_names(self.object_state, ENV_STATE_NAMES))
+        env_dim = len(env_state_names(self.object_state))
         self.features.setdefault("environment_state", PolicyFeature(type=FeatureType.ENV, shape=(env_dim,)))
         if self.point_cloud:
             self.features.setdefault("point_cloud", PolicyFeature(type=FeatureType.STATE, shape=(1300, 3)))

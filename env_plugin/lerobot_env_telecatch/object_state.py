@@ -22,8 +22,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .hands import FINGER_NAMES
+
 OBJECT_STATE_MODES = ("privileged", "tracked", "none")
+ENV_STATE_NAMES = (  # the privileged state, 31 (re-exported by catch_env)
+    [f"object_pos_{a}" for a in "xyz"] + [f"object_quat_{a}" for a in "wxyz"]
+    + [f"object_lin_vel_{a}" for a in "xyz"] + [f"object_ang_vel_{a}" for a in "xyz"]
+    + [f"palm_pos_{a}" for a in "xyz"]
+    + [f"{f}_tip_pos_{a}" for f in FINGER_NAMES for a in "xyz"]
+)
 PROPRIO_SLICE = slice(13, 31)  # palm and fingertip positions in the privileged 31-vector
+TRACKED_POS, TRACKED_VEL = slice(0, 3), slice(3, 6)  # the object's estimate in the tracked state
 TRACKED_OBJECT_NAMES = tuple([f"tracked_object_pos_{a}" for a in "xyz"]
                              + [f"tracked_object_lin_vel_{a}" for a in "xyz"])
 
@@ -60,12 +69,12 @@ def check_object_state(mode: str, field: str = "object_state") -> str:
     return mode
 
 
-def env_state_names(mode: str, privileged_names: tuple[str, ...]) -> tuple[str, ...]:
-    """The ``environment_state`` observation's names in a setting (``privileged_names``: the 31 of the sim)."""
+def env_state_names(mode: str) -> tuple[str, ...]:
+    """The ``environment_state`` observation's names in a setting."""
     check_object_state(mode)
-    proprio = tuple(privileged_names[PROPRIO_SLICE])
+    proprio = tuple(ENV_STATE_NAMES[PROPRIO_SLICE])
     if mode == "privileged":
-        return tuple(privileged_names)
+        return tuple(ENV_STATE_NAMES)
     return TRACKED_OBJECT_NAMES + proprio if mode == "tracked" else proprio
 
 

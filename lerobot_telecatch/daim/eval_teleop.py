@@ -342,7 +342,6 @@ def plot(results: dict, path: Path) -> None:
     means = [results["methods"][k]["mean"] for k in labels]
     rate = np.array([100 * m["rate"] for m in means])
     err = np.array([[100 * (m["rate"] - m["ci95_low"]) for m in means], [100 * (m["ci95_high"] - m["rate"]) for m in means]])
-    err = err.clip(min=0.0)  # a 0% or 100% rate's bound equals it up to round-off (which may come out negative)
     fig, ax = plt.subplots(figsize=(max(4, 1.2 * len(labels)), 3.5))
     ax.bar(range(len(labels)), rate, yerr=err, capsize=4, color="#4a78b5")
     ax.set_xticks(range(len(labels)), labels, rotation=30, ha="right")

@@ -36,6 +36,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 from lerobot_env_telecatch.configuration_telecatch import TELEOP_ENV_ID
+from lerobot_env_telecatch.object_state import TRACKED_POS, TRACKED_VEL
 
 from ..core.geometry import quat_conj, quat_mul, rotation_vector
 from ..core.keys import ENV_STATE, OBJECT_DYNAMICS, OBJECT_RELATIVE, TELEOP_ACTION, TELEOP_VALID
@@ -46,7 +47,6 @@ from .teleoperators import episode_seed, make_env_operator  # noqa: F401  (episo
 
 TELEOP_ENTRY_POINT = "lerobot_telecatch.daim.operator_env:make_teleop_env"
 DYNAMICS_SOURCES = ("sim", "estimate")
-TRACKED_POS, TRACKED_VEL = slice(0, 3), slice(3, 6)  # in the tracked environment_state (object_state.py)
 
 
 def register() -> None:

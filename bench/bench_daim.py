@@ -31,7 +31,7 @@ SIZES = {"tiny": (32, 64), "small": (128, 256, 512), "default": (512, 1024, 2048
 def _teleop_keys(batch: dict, g: torch.Generator) -> dict:
     return {**batch, TELEOP_ACTION_KEY: torch.rand(1, 26, generator=g) * 2 - 1, TELEOP_VALID_KEY: torch.ones(1, 1),
             OBJECT_DYNAMICS_KEY: torch.tensor([[0.1, 0.0, -0.5, 1.0, 0.0, 0.0]]),
-            # held in the hand (handover's per-dimension weights: its dearer path; other mixers ignore it)
+            # held in the hand (handover's per-dimension weights: its dearer path; guarded's earned weight)
             OBJECT_RELATIVE_KEY: torch.tensor([[0.04, 0.02, 0.0, -0.05]])}
 
 
@@ -51,6 +51,8 @@ def interleaved(policy, batches: list[dict], reps: int, mixer: str) -> dict:
             batch = batches[i % len(batches)]
             for name, pol in (("plain", policy), ("daim", mixed)):
                 t = time.perf_counter()
+                if name == "daim" and mixer == "guarded":  # its per-tick authority update (select_action's)
+                    mixed._daim_handle.update_authority(batch)
                 pol.predict_action_chunk(dict(batch), noise=noise)
                 if i >= 3:
                     times[name].append(time.perf_counter() - t)

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-MIXERS = ("none", "teleop", "daim", "switch", "forward_diffuse", "handover")
+MIXERS = ("none", "teleop", "daim", "switch", "forward_diffuse", "handover", "guarded")
 
 
 @dataclass
@@ -28,7 +28,13 @@ class DAIMConfig:
       frame, ``observation.object_relative``) the operator takes the arm (the first ``arm_dims`` action
       dimensions: weight ``hold_arm_alpha``) and the fingers get DAIM's weight computed from the object's
       speed *relative to the palm* (sigmoid(u0) ~ 0.73 for an object at rest in the hand; or
-      ``hold_hand_alpha``), so an operator carrying a caught object is not silenced by the object's own speed.
+      ``hold_hand_alpha``), so an operator carrying a caught object is not silenced by the object's own speed;
+      ``guarded`` (ours, session 9): DAIM while the object flies; the operator *earns* authority while the
+      object is secure in the hand (``is_secure``, the same test as ``handover``): a per-episode weight w
+      rises to 1 over ``authority_rise_s`` while it is secure and falls back to 0 over ``authority_fall_s``
+      while it is not (a slipping grasp hands the robot back to the policy within ~0.1 s); every action
+      dimension gets max(DAIM's alpha_max, w), ramped over the denoising steps as Eq. 12. w advances once a
+      control tick (``select_action``) at ``control_hz`` and restarts at 0 with ``policy.reset()``.
     """
 
     mixer: str = "daim"
@@ -47,6 +53,9 @@ class DAIMConfig:
     hold_hand_alpha: float | None = None  # handover: the fingers' weight once secure; None = DAIM's Eq. 13 on
                                           # the relative speed, 0 = the policy keeps the grip
     arm_dims: int = 6                # handover: the first arm_dims action dimensions move the arm (base x..yaw)
+    authority_rise_s: float = 0.5    # guarded: seconds of a secure grasp for the operator's weight to reach 1
+    authority_fall_s: float = 0.1    # guarded: seconds of an insecure grasp for it to fall back to 0
+    control_hz: float = 60.0         # guarded: control ticks per second (the env's 60 Hz): w's clock
 
     def __post_init__(self) -> None:
         if self.mixer not in MIXERS:
@@ -60,6 +69,11 @@ class DAIMConfig:
             value = getattr(self, name)
             if value is not None and not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name}={value}; expected a weight in [0, 1]")
+        for name in ("authority_rise_s", "authority_fall_s"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name}={getattr(self, name)}; expected a duration >= 0 (s)")
+        if not self.control_hz > 0:
+            raise ValueError(f"control_hz={self.control_hz}; expected a rate > 0 (Hz)")
         if self.arm_dims < 0:
             raise ValueError(f"arm_dims={self.arm_dims}; expected a count >= 0")
         if not 0.0 <= self.switch_step_fraction <= 1.0:

@@ -19,7 +19,8 @@ Batch keys (what LeRobot's ``preprocess_observation`` makes of the wrapper's obs
   ``observation.teleop_action``  (B, A) the reference in the *env's* action space ([-1, 1] targets)
   ``observation.teleop_valid``   (B,) or (B, 1) 1 = fresh reference, 0 = none (silent glove)
   ``observation.object_dynamics`` (B, 6) object linear (m/s) and angular (rad/s) velocity, world frame
-  ``observation.object_relative`` (B, 4) object-palm distance (m), relative velocity (m/s) (``handover`` only)
+  ``observation.object_relative`` (B, 4) object-palm distance (m), relative velocity (m/s) (``handover`` and
+                                  ``guarded`` only; ``guarded`` reads it every control tick in ``select_action``)
 The reference is mapped into the policy's normalised action space by ``action_normalizer`` (built
 from the policy's preprocessor stats with ``action_normalizer_from_processor``).
 """
@@ -36,7 +37,10 @@ from torch import Tensor
 from ..core.daim_config import register_denoise_hook
 from ..core.keys import ACTION as ACTION_KEY
 from ..core.keys import OBJECT_DYNAMICS_KEY, OBJECT_RELATIVE_KEY, TELEOP_ACTION_KEY, TELEOP_VALID_KEY
-from .schedule import DAIMConfig, dynamics_gains, handover_gains, handover_weights, mix, mixer_weights
+from .action_normalizer import (AffineActionNormalizer, action_normalizer_from_processor,  # noqa: F401
+                                action_normalizer_from_stats)  # (re-exported: the hook's public names)
+from .schedule import (DAIMConfig, authority_step, dynamics_gains, guarded_alpha, handover_gains, handover_weights,
+                       is_secure, mix, mixer_weights)
 
 _log = logging.getLogger(__name__)
 
@@ -161,56 +165,6 @@ class MixingScheduler:
         return mix(x_hat, ctx.x_ref, self._step_weights[self.k - 1])  # (B, H, A), (B, 1, A), a or (B, 1, 1)
 
 
-# ---- action normalisation (the reference must live where the policy denoises) ----------------------
-
-class AffineActionNormalizer:
-    """env action -> policy-normalised action as one ``addcmul``: x * scale + offset, (..., A) -> (..., A).
-
-    LeRobot's ``MIN_MAX`` (2 (x - min) / (max - min) - 1) and ``MEAN_STD`` ((x - mean) / (std + eps)) are
-    affine; folded into one operator (coefficients in float64) they agree with LeRobot's normaliser to
-    float32 round-off. A constant action dimension (max == min, std == 0) maps to LeRobot's value for an
-    action at that constant (-1, resp. 0) whatever the reference says, where LeRobot's eps division would
-    send any other value to ~1e8."""
-
-    def __init__(self, scale: Tensor, offset: Tensor):
-        self.scale, self.offset = scale, offset  # (A,), (A,)
-
-    def __call__(self, x: Tensor) -> Tensor:
-        if self.scale.dtype != x.dtype or self.scale.device != x.device:
-            self.scale, self.offset = self.scale.to(x), self.offset.to(x)
-        return torch.addcmul(self.offset, x, self.scale)
-
-
-def action_normalizer_from_stats(stats: dict, mode: str, eps: float = 1e-8) -> Callable[[Tensor], Tensor]:
-    """env action -> policy-normalised action, LeRobot's formulas (``MIN_MAX``, ``MEAN_STD``, ``IDENTITY``)."""
-    mode = str(getattr(mode, "value", mode)).upper()
-    if mode == "IDENTITY":
-        return lambda x: x
-    if mode == "MIN_MAX":
-        lo, hi = (torch.as_tensor(stats[k], dtype=torch.float64) for k in ("min", "max"))
-        const = hi == lo
-        denom = torch.where(const, torch.ones_like(lo), hi - lo)
-        scale = torch.where(const, 0.0, 2.0 / denom)
-        return AffineActionNormalizer(scale.float(), (-lo * scale - 1.0).float())
-    if mode == "MEAN_STD":
-        mean, std = (torch.as_tensor(stats[k], dtype=torch.float64) for k in ("mean", "std"))
-        scale = torch.where(std == 0, 0.0, 1.0 / (std + eps))
-        return AffineActionNormalizer(scale.float(), (-mean * scale).float())
-    raise ValueError(f"action normalisation {mode!r} is not supported by the DAIM hook (MIN_MAX, MEAN_STD, IDENTITY)")
-
-
-def action_normalizer_from_processor(preprocessor) -> Callable[[Tensor], Tensor]:
-    """Find the normaliser step of a LeRobot policy preprocessor and reuse its action stats/mode."""
-    from lerobot.configs.types import FeatureType
-
-    for step in getattr(preprocessor, "steps", []):
-        stats, norm_map = getattr(step, "stats", None), getattr(step, "norm_map", None)
-        if stats and norm_map is not None and ACTION_KEY in stats:
-            mode = norm_map.get(FeatureType.ACTION, "IDENTITY")
-            return action_normalizer_from_stats(stats[ACTION_KEY], mode, getattr(step, "eps", 1e-8))
-    raise ValueError("no normaliser with action stats in this preprocessor: pass action_normalizer= explicitly")
-
-
 # ---- attaching to a policy ----------------------------------------------------------------------------
 
 def find_diffusion_model(policy) -> torch.nn.Module:
@@ -234,12 +188,15 @@ class DAIMHandle:
         self.action_normalizer = action_normalizer or (lambda x: x)
         self._orig_predict = policy.predict_action_chunk
         self._orig_select = policy.select_action
+        self._orig_reset = policy.reset
         inner = self.model.noise_scheduler
         self.scheduler = inner if isinstance(inner, MixingScheduler) else MixingScheduler(inner, cfg)
         self.scheduler.cfg = cfg
         self.model.noise_scheduler = self.scheduler
         policy.predict_action_chunk = self.predict_action_chunk
         policy.select_action = self.select_action
+        policy.reset = self.reset
+        self.authority: list[float] | None = None  # guarded: B, the operator's earned weight (None: all 0)
         self.last_valid: list[bool] | None = None   # B, of the last chunk
         self.last_a_max: list[float] | None = None  # B, of the last chunk
         self.n_chunks = 0
@@ -270,6 +227,7 @@ class DAIMHandle:
         self.model.noise_scheduler = self.scheduler.inner
         self.policy.predict_action_chunk = self._orig_predict
         self.policy.select_action = self._orig_select
+        self.policy.reset = self._orig_reset
 
     def build_context(self, batch: dict) -> MixContext | None:
         """Reference, validity and dynamics of this batch; None when the batch carries no reference.
@@ -288,7 +246,7 @@ class DAIMHandle:
         x_ref = self.action_normalizer(ref)[:, None, :]       # (B, 1, A)
         if OBJECT_DYNAMICS_KEY in batch:
             rows = _rows(batch[OBJECT_DYNAMICS_KEY], len(valid))  # B x 6: v (m/s), w (rad/s); NaN = unknown
-        elif self.cfg.mixer in ("daim", "switch", "handover"):
+        elif self.cfg.mixer in ("daim", "switch", "handover", "guarded"):
             raise KeyError(f"the {self.cfg.mixer!r} mixer needs the object's velocity under {OBJECT_DYNAMICS_KEY!r} "
                            "(operator_env.OperatorWrapper adds it; operator_dynamics='estimate' when the state is "
                            "not privileged)")
@@ -303,6 +261,8 @@ class DAIMHandle:
             relative = _rows(batch[OBJECT_RELATIVE_KEY], len(valid))  # B x 4: distance (m), relative velocity (m/s)
             arm_hand = [handover_gains(d, r, self.cfg) for d, r in zip(rows, relative)]
             ctx.a_arm, ctx.a_max = [g[0] for g in arm_hand], [g[1] for g in arm_hand]
+        elif self.cfg.mixer == "guarded":
+                ctx.a_max = [guarded_alpha(a, w) for a, w in zip(ctx.a_max, self.earned(len(valid)))]
         return ctx
 
     @torch.no_grad()
@@ -319,8 +279,36 @@ class DAIMHandle:
 
     @torch.no_grad()
     def select_action(self, batch: dict, noise: Tensor | None = None, **kwargs) -> Tensor:
+        if self.cfg.mixer == "guarded":
+            self.update_authority(batch)
         self._flush_on_validity_change(batch)
         return self._orig_select(batch, noise=noise, **kwargs)
+
+    def reset(self, *args, **kwargs):
+        """``policy.reset()``: a new episode, so the operator's earned weight starts again at 0."""
+        self.authority = None
+        return self._orig_reset(*args, **kwargs)
+
+    def earned(self, n_elements: int) -> list[float]:
+        """``guarded``: the B earned weights (0 for each element of a new episode or a new batch size)."""
+        if self.authority is None or len(self.authority) != n_elements:
+            return [0.0] * n_elements
+        return self.authority
+
+    def update_authority(self, batch: dict) -> list[float] | None:
+        """``guarded``: one control tick of each element's earned weight (``authority_step``): secure =
+        a usable reference and the object secure in the hand (``is_secure`` on ``object_relative``)."""
+        if TELEOP_ACTION_KEY not in batch:
+            return self.authority
+        if OBJECT_RELATIVE_KEY not in batch:
+            raise KeyError(f"the 'guarded' mixer needs the object's motion relative to the palm under "
+                           f"{OBJECT_RELATIVE_KEY!r} (operator_env.OperatorWrapper adds it)")
+        valid = _reference(batch)[1]
+        # B x 4, the newest observation's: object-palm distance (m), velocity in the palm's frame (m/s)
+        relative = [row[-4:] for row in _rows(batch[OBJECT_RELATIVE_KEY], len(valid))]
+        self.authority = [authority_step(w, v and is_secure(r, self.cfg), self.cfg)
+                          for w, v, r in zip(self.earned(len(valid)), valid, relative)]
+        return self.authority
 
     def _flush_on_validity_change(self, batch: dict) -> None:
         """A reference that appears or vanishes invalidates the queued chunk (fallback within one tick)."""

@@ -25,6 +25,10 @@ u = NaN, alpha_max = 0 and no switch: the policy alone.
 dimension; once the object is secure (``is_secure``: near the palm, slow relative to it) the arm's
 alpha_max is ``hold_arm_alpha`` and the fingers' is Eq. 13 on u_rel = beta_v |v_obj - v_palm| / v0 +
 beta_w |w| / w0; both ramp over k as Eq. 12.
+
+``guarded`` (ours): the operator's weight w is earned tick by tick while the object is secure
+(``authority_step``: to 1 over ``authority_rise_s``, back to 0 over ``authority_fall_s`` when it is not);
+every dimension's alpha_max is max(DAIM's, w) (``guarded_alpha``), ramped over k as Eq. 12.
 """
 from __future__ import annotations
 
@@ -121,7 +125,7 @@ def mixer_weights(cfg: DAIMConfig, n_steps: int, valid: Sequence[bool], u: Seque
         return [[float(v)] * n_steps for v in valid]
     if cfg.mixer == "switch":
         return [switch_schedule(n_steps, x, cfg) if v else [0.0] * n_steps for v, x in zip(valid, u)]
-    return [alpha_schedule(n_steps, a) if v else [0.0] * n_steps for v, a in zip(valid, a_max)]  # daim
+    return [alpha_schedule(n_steps, a) if v else [0.0] * n_steps for v, a in zip(valid, a_max)]  # daim, guarded
 
 
 def is_secure(relative: Sequence[float], cfg: DAIMConfig) -> bool:
@@ -156,6 +160,20 @@ def handover_weights(n_steps: int, valid: Sequence[bool], a_arm: Sequence[float]
             arm = hand = 0.0
         out.append([[arm * r] * n_arm + [hand * r] * (n_actions - n_arm) for r in ramps])
     return out
+
+
+def authority_step(weight: float, secure: bool, cfg: DAIMConfig) -> float:
+    """``guarded``: the operator's earned weight after one control tick: up by 1 / (authority_rise_s *
+    control_hz) while the object is secure, down by 1 / (authority_fall_s * control_hz) while it is not,
+    within [0, 1] (a duration of 0 jumps)."""
+    duration = cfg.authority_rise_s if secure else cfg.authority_fall_s
+    change = 1.0 if duration == 0 else 1.0 / (duration * cfg.control_hz)
+    return min(1.0, max(0.0, weight + (change if secure else -change)))
+
+
+def guarded_alpha(a_max: float, authority: float) -> float:
+    """``guarded``'s alpha_max for every action dimension: DAIM's (Eq. 13) or the earned weight, the larger."""
+    return max(a_max, authority)
 
 
 def step_weight(k: int, n_steps: int, lin_speed: float, ang_speed: float, cfg: DAIMConfig) -> float:

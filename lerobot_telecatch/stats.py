@@ -42,3 +42,21 @@ class Rate:
         """'86.7% [62.1, 96.3] (13/15)' - percent, Wilson 95% CI, counts."""
         lo, hi = self.ci95
         return f"{100 * self.rate:.1f}% [{100 * lo:.1f}, {100 * hi:.1f}] ({self.successes}/{self.trials})"
+
+
+def mcnemar_exact(only_first: int, only_second: int) -> float:
+    """Two-sided exact McNemar p-value of two methods run on the same throws, from the discordant pairs:
+    ``only_first`` throws only the first method caught, ``only_second`` only the second (a binomial test of
+    ``min`` of them against Binomial(n, 1/2)); 1.0 when there is no discordant pair."""
+    if only_first < 0 or only_second < 0:
+        raise ValueError(f"discordant counts must be >= 0, got {only_first}, {only_second}")
+    n, k = only_first + only_second, min(only_first, only_second)
+    return min(1.0, 2 * sum(math.comb(n, i) for i in range(k + 1)) / 2 ** n)
+
+
+def paired_outcomes(first: dict, second: dict) -> tuple[int, int, int]:
+    """(shared throws, caught only by ``first``, caught only by ``second``) of two ``{throw: success}`` maps;
+    throws missing from either side are left out."""
+    shared = [k for k in first if k in second]
+    return (len(shared), sum(bool(first[k]) and not second[k] for k in shared),
+            sum(bool(second[k]) and not first[k] for k in shared))

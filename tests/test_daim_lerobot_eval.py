@@ -183,13 +183,14 @@ def test_tele_pure_and_tele_catch_through_lerobot_eval(saved_dp_u3r, tmp_path):
     assert again["per_task"][0]["metrics"]["sum_rewards"] == info["per_task"][0]["metrics"]["sum_rewards"]
 
 
-def test_handover_mixer_and_intent_through_lerobot_eval(saved_dp_u3r, tmp_path):
-    """``--policy.daim.mixer=handover`` needs ``observation.object_relative`` in the batch (the hook raises
-    without it) and ``--env.intent=lift`` reaches the operator: the run completes, and in flight (a random
-    policy never holds the object) the executed actions are DAIM's."""
+def test_hold_mixers_and_intent_through_lerobot_eval(saved_dp_u3r, tmp_path):
+    """``--policy.daim.mixer=handover`` / ``guarded`` need ``observation.object_relative`` in the batch (the
+    hook raises without it) and ``--env.intent=lift`` reaches the operator: the runs complete, and in flight
+    (a random policy never holds the object) the executed actions are DAIM's."""
     args = ["--policy.n_action_steps=1", "--env.intent=lift"]
-    _, handover = _lerobot_eval(saved_dp_u3r, tmp_path / "handover", ["--policy.daim.mixer=handover", *args])
     _, daim = _lerobot_eval(saved_dp_u3r, tmp_path / "daim", ["--policy.daim.mixer=daim", *args])
-    assert [r["seed"] for r in handover if r["step"] == 0] == [SEED, SEED + 1]
-    n = min(len(handover), len(daim), 5)  # the first steps: the object is still flying towards the hand
-    np.testing.assert_array_equal(_stack(handover[:n], "executed"), _stack(daim[:n], "executed"))
+    for mixer in ("handover", "guarded"):
+        _, rows = _lerobot_eval(saved_dp_u3r, tmp_path / mixer, [f"--policy.daim.mixer={mixer}", *args])
+        assert [r["seed"] for r in rows if r["step"] == 0] == [SEED, SEED + 1]
+        n = min(len(rows), len(daim), 5)  # the first steps: the object is still flying towards the hand
+        np.testing.assert_array_equal(_stack(rows[:n], "executed"), _stack(daim[:n], "executed"))

@@ -51,9 +51,14 @@ def test_handover_gains_by_hand():
 
 def test_handover_weights_ramp_per_dimension():
     w = handover_weights(4, [True, False], [1.0, 1.0], [0.5, 0.5], arm_dims=2, n_actions=3)
+    assert w.shape == (2, 4, 3) and w.dtype == torch.float64
     ramps = [1 - math.cos(math.pi * k / 8) for k in range(1, 5)]
-    assert sum(w[0], []) == pytest.approx(sum([[r, r, 0.5 * r] for r in ramps], []))
-    assert w[1] == [[0.0] * 3] * 4                       # no reference: the policy alone
+    assert sum(w[0].tolist(), []) == pytest.approx(sum([[r, r, 0.5 * r] for r in ramps], []))
+    assert w[1].tolist() == [[0.0] * 3] * 4              # no reference: the policy alone
+    # the float32 weights the hook blends with are those of the float products, bit for bit
+    as_lists = [[[a * r] * 2 + [h * r] for r in ramps] for a, h in ((0.3, 0.7), (0.9, 0.1))]
+    again = handover_weights(4, [True, True], [0.3, 0.9], [0.7, 0.1], arm_dims=2, n_actions=3)
+    assert torch.equal(again.float(), torch.tensor(as_lists, dtype=torch.float32))
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,8 @@
 """DAIM shared autonomy (paper Sec. "DAIM", Eqs. 11-14, Algorithm 2).
 
 - ``schedule``: alpha(k), alpha_max, u and every mixer's weights (the pure functions the hook runs),
-  including ``handover`` (ours: DAIM in flight, the operator's arm once the object is secure);
+  including ``handover`` (ours: DAIM in flight, the operator's arm once the object is secure) and ``guarded``
+  (ours: DAIM in flight, a weight the operator earns while the grasp is secure and loses when it slips);
   ``DAIMConfig`` (``core.daim_config``: the paper's defaults);
 - ``denoise_hook``: ``attach_daim(policy, DAIMConfig(mixer=...))`` puts a mixer inside any LeRobot
   diffusion-family policy's denoising loop (``diffusion``, ``dp3``, ``dp_u3r``);

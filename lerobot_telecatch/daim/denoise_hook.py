@@ -109,10 +109,10 @@ class MixingScheduler:
     def _plan_per_dimension(self, ctx: MixContext) -> None:
         """handover: the K weights as (B, 1, A) tensors (arm and finger dimensions differ), built at once."""
         n_actions = ctx.x_ref.shape[-1]
-        w = handover_weights(self.n_steps, ctx.valid, ctx.a_arm, ctx.a_max, self.cfg.arm_dims, n_actions)  # B x K x A
-        self._any_weight = any(x > 0 for elem in w for row in elem for x in row)
+        w = handover_weights(self.n_steps, ctx.valid, ctx.a_arm, ctx.a_max, self.cfg.arm_dims, n_actions)  # (B, K, A)
+        self._any_weight = bool((w > 0).any())
         if self._any_weight:
-            self._step_weights = list(ctx.x_ref.new_tensor(w).transpose(0, 1)[:, :, None, :].unbind(0))
+            self._step_weights = list(w.to(ctx.x_ref).transpose(0, 1)[:, :, None, :].unbind(0))  # K x (B, 1, A)
 
     def _plan_forward_diffusion(self) -> None:
         """forward_diffuse: after the step that reaches the first timestep <= ratio * T, replace the

@@ -1,9 +1,10 @@
 """DAIM's integration weight (paper Eqs. 11-14) and the baselines' weights: the functions the denoising hook
 (``denoise_hook.py``) runs, and the ones the tests check against hand-computed values.
 
-Everything but ``mix`` works on plain Python floats: the hook evaluates them once per action chunk, inside
-the sampling loop, where each torch/numpy operator costs 10-60 us (see ``DAIMHandle.build_context``);
-these cost well under a microsecond each.
+Everything but ``mix`` and ``handover_weights`` works on plain Python floats: the hook evaluates them once
+per action chunk, inside the sampling loop, where each torch/numpy operator costs 10-60 us (see
+``DAIMHandle.build_context``); these cost well under a microsecond each. ``handover_weights`` builds its
+(B, K, A) weights as one outer product: two small tensor operators instead of K x A Python floats.
 
 Direction of k (read this before touching the mixer): ``k`` counts the denoising steps *performed so
 far*, from ``k = 1`` (the first step, applied to pure noise: the noisiest sample) to ``k = K`` (the
@@ -149,17 +150,16 @@ def handover_gains(dynamics: Sequence[float], relative: Sequence[float], cfg: DA
 
 
 def handover_weights(n_steps: int, valid: Sequence[bool], a_arm: Sequence[float], a_hand: Sequence[float],
-                     arm_dims: int, n_actions: int) -> list[list[list[float]]]:
-    """B x K x A: each element's weight per denoising step k = 1..K (Eq. 12's ramp) and action dimension (the
-    first ``arm_dims`` get the arm's alpha_max, the rest the fingers'); 0 where ``valid`` is False."""
-    ramps = cosine_ramps(n_steps)
+                     arm_dims: int, n_actions: int) -> torch.Tensor:
+    """(B, K, A) float64: each element's weight per denoising step k = 1..K (Eq. 12's ramp) and action
+    dimension (the first ``arm_dims`` get the arm's alpha_max, the rest the fingers'); 0 where ``valid`` is
+    False. One outer product (the ramp times a per-dimension row) instead of K x A Python floats; float64
+    products of the same floats, so the float32 weights the hook blends with are the list version's."""
+    ramps = torch.tensor(cosine_ramps(n_steps), dtype=torch.float64)             # (K,)
     n_arm = min(arm_dims, n_actions)
-    out = []
-    for v, arm, hand in zip(valid, a_arm, a_hand):
-        if not v:
-            arm = hand = 0.0
-        out.append([[arm * r] * n_arm + [hand * r] * (n_actions - n_arm) for r in ramps])
-    return out
+    rows = torch.tensor([[arm if v else 0.0] * n_arm + [hand if v else 0.0] * (n_actions - n_arm)
+                         for v, arm, hand in zip(valid, a_arm, a_hand)], dtype=torch.float64)  # (B, A)
+    return rows[:, None, :] * ramps[None, :, None]                               # (B, K, A)
 
 
 def authority_step(weight: float, secure: bool, cfg: DAIMConfig) -> float:

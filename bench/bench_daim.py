@@ -85,7 +85,8 @@ def bench_shipped_dp_u3r(reps: int, mixer: str) -> dict:
 
 
 def hook_cost_us(reps: int = 2000, mixer: str = "daim") -> float:
-    """The hook's own work per chunk, without the UNet: context + weights + 10 mixing steps (median, us)."""
+    """The hook's own work per chunk, without the UNet: context + weights + 10 mixing steps (median, us);
+    ``guarded`` also its per-tick authority update."""
     from diffusers import DDIMScheduler
 
     from lerobot_telecatch.daim.denoise_hook import MixingScheduler
@@ -100,6 +101,8 @@ def hook_cost_us(reps: int = 2000, mixer: str = "daim") -> float:
     times = []
     for _ in range(reps):
         t = time.perf_counter()
+        if mixer == "guarded":  # its per-tick authority update (select_action's), one per chunk at n_action_steps=1
+            handle.update_authority(batch)
         sched.context = handle.build_context(batch)
         sched.inner.num_inference_steps = 10
         sched.set_timesteps(10)

@@ -56,5 +56,3 @@ def action_normalizer_from_processor(preprocessor) -> Callable[[Tensor], Tensor]
             mode = norm_map.get(FeatureType.ACTION, "IDENTITY")
             return action_normalizer_from_stats(stats[ACTION_KEY], mode, getattr(step, "eps", 1e-8))
     raise ValueError("no normaliser with action stats in this preprocessor: pass action_normalizer= explicitly")
-
-

@@ -262,7 +262,7 @@ class DAIMHandle:
             arm_hand = [handover_gains(d, r, self.cfg) for d, r in zip(rows, relative)]
             ctx.a_arm, ctx.a_max = [g[0] for g in arm_hand], [g[1] for g in arm_hand]
         elif self.cfg.mixer == "guarded":
-                ctx.a_max = [guarded_alpha(a, w) for a, w in zip(ctx.a_max, self.earned(len(valid)))]
+            ctx.a_max = [guarded_alpha(a, w) for a, w in zip(ctx.a_max, self.earned(len(valid)))]
         return ctx
 
     @torch.no_grad()

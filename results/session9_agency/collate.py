@@ -7,6 +7,7 @@ tests and the Pareto picture.
 """
 from __future__ import annotations
 
+import gzip
 import json
 import sys
 from pathlib import Path
@@ -15,7 +16,8 @@ from lerobot_telecatch.stats import mcnemar_exact, paired_outcomes
 
 POLICY = "DP-U3R"
 ALONE, PURE, DAIM = f"policy:{POLICY}", "Tele-Pure", f"Tele-Catch({POLICY})"
-OURS = {"guarded": f"guarded:{POLICY}", "handover": f"handover:{POLICY}"}
+OURS = {"guarded": f"guarded:{POLICY}", "handover": f"handover:{POLICY}",  # checked against the targets (and
+        "daim beta_v=1": f"daim:{POLICY}:beta_v=1"}                         # the paper's mixer at beta_v = 1)
 ROWS = [("Still hand", "Still hand"), ("Fixed-time grasp", "Fixed-time grasp"), (PURE, "Tele-Pure"),
         (ALONE, "DP-U3R alone"), (DAIM, "Tele-Catch (`daim`, paper)"), (OURS["handover"], "`handover` (session 6)"),
         (OURS["guarded"], "`guarded` (ours, session 9)"), (f"switch:{POLICY}", "`switch`"),
@@ -30,11 +32,19 @@ def load_run(evals: Path, run: str) -> tuple[dict, dict]:
         r = json.loads((part / "results.json").read_text())
         if results is None:
             results = r
-        else:
-            results["methods"].update(r["methods"])
-        for line in (part / "episodes.jsonl").read_text().splitlines():
+        else:  # a method in two parts (a secondary n = 100 row re-run at n = 300): the larger run's
+            results["methods"].update({k: m for k, m in r["methods"].items() if k not in results["methods"]
+                                       or m["mean"]["trials"] > results["methods"][k]["mean"]["trials"]})
+        episodes = part / "episodes.jsonl"
+        text = (episodes.read_text() if episodes.exists()
+                else gzip.decompress((part / "episodes.jsonl.gz").read_bytes()).decode())  # the committed, slim copy
+        for line in text.splitlines():
             row = json.loads(line.replace("NaN", "null"))
-            outcomes.setdefault(row["method"], {})[(row["object"], row["seed"])] = bool(row["success"])
+            seen = outcomes.setdefault(row["method"], {})
+            throw = (row["object"], row["seed"])
+            if throw in seen and seen[throw] != bool(row["success"]):  # the same throw must give the same catch
+                raise ValueError(f"{run}: {row['method']} on {throw} differs between parts")
+            seen[throw] = bool(row["success"])
     return results, outcomes
 
 
@@ -95,8 +105,8 @@ def check_lines(c: dict) -> list[str]:
         p = c[key]
         if p:
             lines.append(f"- paired with {p['first']} on {p['n']} throws: `{c['mixer']}` caught {p['only_second']} "
-                         f"it dropped, it caught {p['only_first']} `{c['mixer']}` dropped; exact McNemar p = "
-                         + ("< 0.001" if p["p"] < 0.001 else f"{p['p']:.3f}"))
+                         f"it dropped, it caught {p['only_first']} `{c['mixer']}` dropped; exact McNemar p "
+                         + ("< 0.001" if p["p"] < 0.001 else f"= {p['p']:.3f}"))
     return lines
 
 

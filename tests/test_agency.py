@@ -145,3 +145,12 @@ def test_eval_teleop_writes_agency_and_pareto(tmp_path):
     assert len(rows) == 3 * 2 and {r["method"] for r in rows} == {"Still hand", "Fixed-time grasp", "Tele-Pure"}
     assert all(r["seed"] in (4, 5) for r in rows)
     assert "intent_error" in (tmp_path / "results.md").read_text() and (tmp_path / "pareto.png").stat().st_size > 1000
+
+
+def test_pareto_colours_follow_the_method_across_panels():
+    from lerobot_telecatch.viz.pareto import method_colors
+
+    runs = {"novice": {"methods": {"Tele-Pure": {}, "policy:P": {}, "guarded:P": {}}},
+            "expert": {"methods": {"guarded:P": {}, "daim:P:beta_v=1": {}}}}
+    colors = method_colors(runs)
+    assert colors == {"Tele-Pure": "C0", "policy:P": "C1", "guarded:P": "C2", "daim:P:beta_v=1": "C3"}

@@ -27,9 +27,16 @@ PANELS = (("ref_distance_hold", "ref_distance_hold (normalised action units)", 1
           ("intent_error", "intent_error on successful episodes (mm)", 1000.0))
 
 
-def _panel(ax, results: dict, metric: str, xlabel: str, scale: float) -> None:
-    for i, (label, x, y, lo, hi) in enumerate(pareto_points(results, metric)):
-        color = f"C{i % 10}"
+def method_colors(runs: dict[str, dict]) -> dict[str, str]:
+    """One colour per method label across every run (first appearance order), so a method looks the same in
+    every panel."""
+    labels = dict.fromkeys(label for r in runs.values() for label in r["methods"])
+    return {label: f"C{i % 10}" for i, label in enumerate(labels)}
+
+
+def _panel(ax, results: dict, metric: str, xlabel: str, scale: float, colors: dict[str, str]) -> None:
+    for label, x, y, lo, hi in pareto_points(results, metric):
+        color = colors[label]
         ax.errorbar([scale * x], [y], yerr=[[y - lo], [hi - y]], fmt="o", color=color, capsize=3)
         ax.annotate(label, (scale * x, y), textcoords="offset points", xytext=(5, 4), fontsize=7, color=color)
     ax.set_xlabel(xlabel)
@@ -50,9 +57,10 @@ def pareto_grid(runs: dict[str, dict], path: Path) -> None:
     has = lambda metric: any(metric in m.get("agency", {}) for r in runs.values() for m in r["methods"].values())
     panels = [p for p in PANELS if has(p[0])]
     fig, axes = plt.subplots(len(runs), len(panels), figsize=(6 * len(panels), 4.5 * len(runs)), squeeze=False)
+    colors = method_colors(runs)
     for row, (title, results) in zip(axes, runs.items()):
         for ax, (metric, xlabel, scale) in zip(row, panels):
-            _panel(ax, results, metric, xlabel, scale)
+            _panel(ax, results, metric, xlabel, scale, colors)
             ax.set_title(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -64,4 +72,4 @@ def pareto_plot(results: dict, path: Path, title: str = "") -> None:
     pareto_grid({title: results}, path)
 
 
-__all__ = ["pareto_grid", "pareto_plot", "pareto_points"]
+__all__ = ["method_colors", "pareto_grid", "pareto_plot", "pareto_points"]

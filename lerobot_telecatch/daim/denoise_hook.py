@@ -258,7 +258,7 @@ class DAIMHandle:
             if OBJECT_RELATIVE_KEY not in batch:
                 raise KeyError(f"the 'handover' mixer needs the object's motion relative to the palm under "
                                f"{OBJECT_RELATIVE_KEY!r} (operator_env.OperatorWrapper adds it)")
-            relative = _rows(batch[OBJECT_RELATIVE_KEY], len(valid))  # B x 4: distance (m), relative velocity (m/s)
+            relative = _relative_rows(batch, len(valid))  # B x 4: distance (m), relative velocity (m/s)
             arm_hand = [handover_gains(d, r, self.cfg) for d, r in zip(rows, relative)]
             ctx.a_arm, ctx.a_max = [g[0] for g in arm_hand], [g[1] for g in arm_hand]
         elif self.cfg.mixer == "guarded":
@@ -279,9 +279,11 @@ class DAIMHandle:
 
     @torch.no_grad()
     def select_action(self, batch: dict, noise: Tensor | None = None, **kwargs) -> Tensor:
-        if self.cfg.mixer == "guarded":
-            self.update_authority(batch)
-        self._flush_on_validity_change(batch)
+        valid = None
+        if self.cfg.mixer == "guarded":  # this tick's validity, computed once for both uses
+            valid = _batch_validity(batch)
+            self.update_authority(batch, valid)
+        self._flush_on_validity_change(batch, valid)
         return self._orig_select(batch, noise=noise, **kwargs)
 
     def reset(self, *args, **kwargs):
@@ -295,27 +297,28 @@ class DAIMHandle:
             return [0.0] * n_elements
         return self.authority
 
-    def update_authority(self, batch: dict) -> list[float] | None:
+    def update_authority(self, batch: dict, valid: list[bool] | None = None) -> list[float] | None:
         """``guarded``: one control tick of each element's earned weight (``authority_step``): secure =
-        a usable reference and the object secure in the hand (``is_secure`` on ``object_relative``)."""
+        a usable reference and the object secure in the hand (``is_secure`` on ``object_relative``).
+        ``valid``: the batch's reference validity when the caller has it already (``_batch_validity``)."""
         if TELEOP_ACTION_KEY not in batch:
             return self.authority
         if OBJECT_RELATIVE_KEY not in batch:
             raise KeyError(f"the 'guarded' mixer needs the object's motion relative to the palm under "
                            f"{OBJECT_RELATIVE_KEY!r} (operator_env.OperatorWrapper adds it)")
-        valid = _reference(batch)[1]
-        # B x 4, the newest observation's: object-palm distance (m), velocity in the palm's frame (m/s)
-        relative = [row[-4:] for row in _rows(batch[OBJECT_RELATIVE_KEY], len(valid))]
+        valid = _reference(batch)[1] if valid is None else valid
+        relative = _relative_rows(batch, len(valid))
         self.authority = [authority_step(w, v and is_secure(r, self.cfg), self.cfg)
                           for w, v, r in zip(self.earned(len(valid)), valid, relative)]
         return self.authority
 
-    def _flush_on_validity_change(self, batch: dict) -> None:
-        """A reference that appears or vanishes invalidates the queued chunk (fallback within one tick)."""
+    def _flush_on_validity_change(self, batch: dict, valid: list[bool] | None = None) -> None:
+        """A reference that appears or vanishes invalidates the queued chunk (fallback within one tick).
+        ``valid``: the batch's validity when the caller computed it already."""
         queues = getattr(self.policy, "_queues", None)
         if self.cfg.mixer == "none" or not queues or ACTION_KEY not in queues or len(queues[ACTION_KEY]) == 0:
             return  # the policy alone ignores the reference: its chunks stay valid whatever the glove does
-        if _batch_validity(batch) != self.last_valid:
+        if (valid if valid is not None else _batch_validity(batch)) != self.last_valid:
             queues[ACTION_KEY].clear()
             self.n_flushes += 1
 
@@ -323,6 +326,12 @@ class DAIMHandle:
 def _rows(x, n_rows: int) -> list[list[float]]:
     """A batch entry (tensor on any device, array or list) as n_rows Python lists (the trailing dims flattened)."""
     return torch.as_tensor(x).reshape(n_rows, -1).tolist()
+
+
+def _relative_rows(batch: dict, n_rows: int) -> list[list[float]]:
+    """B x 4 ``object_relative`` of the newest observation (of a (B, 4) or stacked (B, T, 4) entry): object-palm
+    distance (m), the object's velocity in the palm's frame (m/s)."""
+    return [row[-4:] for row in _rows(batch[OBJECT_RELATIVE_KEY], n_rows)]
 
 
 def _reference(batch: dict) -> tuple[Tensor, list[bool]]:

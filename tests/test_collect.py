@@ -315,3 +315,30 @@ def test_lean_writer_settings_write_what_lerobots_writer_writes(tmp_path):
     assert json.loads((plain / "meta" / "stats.json").read_text()) == json.loads((lean / "meta" / "stats.json").read_text())
     plain_eps, lean_eps = (pq.read_table(next((r / "meta" / "episodes").rglob("*.parquet"))) for r in (plain, lean))
     assert plain_eps.equals(lean_eps)  # per-episode stats (quantiles included) too
+
+
+def test_collection_records_how_often_actions_sit_at_their_bounds(collected):
+    """The report in the metadata equals the fractions computed here from LeRobot's own reader, the card
+    says it, and the real ``telecatch check-actions`` exits 1 exactly when a dimension is over the limit."""
+    import subprocess
+    import sys
+
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    col = json.loads((collected / "meta" / "telecatch_collection.json").read_text())
+    rep = col["action_saturation"]
+    ds = LeRobotDataset(REPO, root=collected)
+    actions = torch.stack([torch.as_tensor(a) for a in ds.hf_dataset["action"]]).double().numpy()  # (N, A)
+    expected = ((actions <= -0.998) | (actions >= 0.998)).mean(axis=0)
+    names = ds.meta.features["action"]["names"]
+    assert rep["frames"] == len(actions) and set(rep["fraction_at_bound"]) == set(names)
+    assert np.allclose([rep["fraction_at_bound"][n] for n in names], expected, atol=1e-4)
+    over = {n for n, f in zip(names, expected) if f > 0.2}
+    assert set(rep["over_limit"]) == over and rep["passed"] == (not over)
+    card = (collected / "README.md").read_text()
+    assert "telecatch check-actions --root=<this dataset>" in card
+    assert (f"{len(over)} of {len(names)} dimensions" in card) if over else ("no dimension in more than 20%" in card)
+    out = subprocess.run([sys.executable, "-m", "lerobot_telecatch.cli", "check-actions", f"--root={collected}"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == (1 if over else 0), out.stderr
+    assert ("warning:" in out.stdout) == bool(over)

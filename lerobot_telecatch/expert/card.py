@@ -78,6 +78,7 @@ def card_context(root: str | Path, repo_id: str | None = None, license: str = "a
         "n_state": info["features"]["observation.state"]["shape"][0],
         "n_action": info["features"]["action"]["shape"][0], "features": features,
         "splits": info.get("splits", {}),
+        "saturation": col.get("action_saturation"),  # absent in datasets collected before session 10
     }
 
 

@@ -2,7 +2,9 @@
 
 ``expert.safetensors`` holds ``obs_mean``/``obs_std`` (obs_dim,) and the MLP's ``mlp.<i>.weight/bias``;
 ``expert.json`` holds hand, objects, dims, activation and how it was trained (command, config, seed).
-``ExpertPolicy`` runs the deterministic actor (the Gaussian's mean) on the privileged observation.
+``ExpertPolicy`` runs the deterministic actor on the privileged observation: the Gaussian's mean (clipped to
+[-1, 1] by ``act``, as the env clips it), or for a ``distribution="beta"`` expert the Beta's mean rescaled to
+[-1, 1] (``beta_mean``: the MLP's 2 x A outputs are raw alpha, beta; softplus + 1 as rsl-rl's BetaDistribution).
 """
 from __future__ import annotations
 
@@ -28,6 +30,12 @@ class ExpertMeta:
     hidden_dims: list[int]
     activation: str
     train: dict  # command, config, seed, iterations, wall time, figures
+    distribution: str = "gaussian"  # the actor's output distribution (ppo_config.DISTRIBUTIONS)
+
+    @property
+    def mlp_outputs(self) -> int:
+        """The MLP's output width: A for a Gaussian mean, 2 x A (alpha then beta) for a Beta."""
+        return 2 * self.num_actions if self.distribution == "beta" else self.num_actions
 
     def to_json(self) -> str:
         return json.dumps(self.__dict__, indent=2)
@@ -40,6 +48,14 @@ def _build_mlp(obs_dim: int, hidden: list[int], n_out: int, activation: str) -> 
         width = h
     layers.append(nn.Linear(width, n_out))
     return nn.Sequential(*layers)
+
+
+def beta_mean(raw: torch.Tensor) -> torch.Tensor:
+    """(B, 2 * A) raw Beta parameters (alpha block, then beta) -> (B, A) the distribution's mean on [-1, 1]."""
+    alpha_raw, beta_raw = raw.unflatten(-1, (2, raw.shape[-1] // 2)).unbind(-2)
+    alpha = nn.functional.softplus(alpha_raw) + 1.0
+    beta = nn.functional.softplus(beta_raw) + 1.0
+    return 2.0 * alpha / (alpha + beta) - 1.0
 
 
 def export_actor(actor, meta: ExpertMeta, out_dir: str | Path) -> Path:
@@ -64,7 +80,7 @@ class ExpertPolicy(nn.Module):
     def __init__(self, meta: ExpertMeta, state: dict[str, torch.Tensor]):
         super().__init__()
         self.meta = meta
-        self.mlp = _build_mlp(meta.obs_dim, meta.hidden_dims, meta.num_actions, meta.activation)
+        self.mlp = _build_mlp(meta.obs_dim, meta.hidden_dims, meta.mlp_outputs, meta.activation)
         self.mlp.load_state_dict({k[len("mlp."):]: v for k, v in state.items() if k.startswith("mlp.")})
         self.register_buffer("obs_mean", state["obs_mean"])
         self.register_buffer("obs_std", state["obs_std"])
@@ -84,7 +100,8 @@ class ExpertPolicy(nn.Module):
 
     @torch.no_grad()
     def forward(self, obs: torch.Tensor) -> torch.Tensor:  # (B, obs_dim) -> (B, A)
-        return self.mlp((obs - self.obs_mean) / (self.obs_std + EPS))
+        out = self.mlp((obs - self.obs_mean) / (self.obs_std + EPS))  # (B, A) or (B, 2 * A)
+        return beta_mean(out) if self.meta.distribution == "beta" else out
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         """One or many observations (numpy) -> clipped actions (numpy, float64)."""

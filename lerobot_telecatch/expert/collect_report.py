@@ -9,6 +9,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from ..core.dataset_schema import CLOUD_GRID_M, FPS, SPLITS
+from .action_saturation import dataset_saturation, saturation_warning
 from .checkpoint import ExpertMeta
 from .collect_config import CollectConfig, catch_config, file_sha256
 from .journal import atomic_write_bytes, atomic_write_json
@@ -58,13 +59,15 @@ class Counts:
         return "\n".join(lines)
 
     def summary(self, root: Path, cfg: CollectConfig) -> str:
-        """The text ``telecatch collect`` prints at the end."""
+        """The text ``telecatch collect`` prints at the end (with the action-bound warning, if any)."""
         tot = self.totals()
+        saturation = json.loads((root / COLLECTION_META).read_text()).get("action_saturation")
+        warning = saturation_warning(saturation) if saturation else None
         return (f"\nQ(tau): no drop and final object-palm distance < delta = {cfg.delta} m"
                 + (" (keep_all: filter OFF, failing episodes kept)" if cfg.keep_all else "") + "\n" + self.table()
                 + f"\n\nwrote {root}: {tot['kept']} episodes ({tot['train']} train / {tot['val']} val), "
                   f"{tot['frames']} frames; discarded {tot['discarded']} rollouts ({tot['dropped']} dropped, "
-                  f"{tot['too_far']} too far)")
+                  f"{tot['too_far']} too far)" + (f"\n{warning}" if warning else ""))
 
 
 def on_message(msg, counts: Counts, bar) -> None:
@@ -82,7 +85,7 @@ def on_message(msg, counts: Counts, bar) -> None:
         raise RuntimeError(f"a collect worker failed:\n{payload}")
 
 
-def _collection(cfg: CollectConfig, checkpoint: Path, expert_meta: ExpertMeta, episodes: list[dict],
+def _collection(cfg: CollectConfig, root: Path, checkpoint: Path, expert_meta: ExpertMeta, episodes: list[dict],
                 counts: Counts, wall_s: float) -> dict:
     import lerobot
     from lerobot_env_telecatch.objects import get_object
@@ -99,6 +102,7 @@ def _collection(cfg: CollectConfig, checkpoint: Path, expert_meta: ExpertMeta, e
         "quality": {"formula": "Q(tau) = 1[no_drop(tau) and ||p_T^obj - p_T^palm||_2 < delta]", "delta_m": cfg.delta,
                     "filter_enabled": not cfg.keep_all, "max_attempts_per_episode": cfg.max_attempts},
         "counts": {"per_object": counts.per, "total": counts.totals()},
+        "action_saturation": dataset_saturation(root),
         "storage": {"point_cloud": f"float32 metres on a {CLOUD_GRID_M} m grid (core.dataset_schema)",
                     "point_cloud_grid_m": CLOUD_GRID_M, "data_files": f"parquet, {DATA_FILE_COMPRESSION}, "
                                                                       "byte_stream_split floats"},
@@ -122,5 +126,6 @@ def write_metadata(cfg: CollectConfig, root: Path, checkpoint: Path, expert_meta
 
     lines = "".join(json.dumps(e, sort_keys=True) + "\n" for e in episodes)
     atomic_write_bytes(root / EPISODES_META, lines.encode())
-    atomic_write_json(root / COLLECTION_META, _collection(cfg, checkpoint, expert_meta, episodes, counts, wall_s))
+    atomic_write_json(root / COLLECTION_META,
+                      _collection(cfg, root, checkpoint, expert_meta, episodes, counts, wall_s))
     (root / "README.md").write_text(render_card(root, repo_id=cfg.repo_id))

@@ -1,7 +1,16 @@
-"""PPO settings: the paper's Appendix table, with the env count and rollout length sized for a CPU."""
+"""PPO settings: the paper's Appendix table, with the env count and rollout length sized for a CPU.
+
+``distribution`` picks the actor's output distribution: ``gaussian`` (the paper's; its mean is unbounded and
+the env clips the action to [-1, 1], so a mean that drifts past a bound gives bang-bang actions) or ``beta``
+(rsl-rl's ``BetaDistribution`` on [-1, 1]: samples and the deterministic mean stay strictly inside the
+bounds; ``init_noise_std`` does not apply to it). The exported expert records which (``expert.json``).
+"""
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+
+
+DISTRIBUTIONS = {"gaussian": "GaussianDistribution", "beta": "BetaDistribution"}  # ppo.distribution -> rsl-rl
 
 
 @dataclass
@@ -9,7 +18,8 @@ class PPOConfig:
     actor_hidden_dims: tuple[int, ...] = (1024, 1024, 512)   # paper
     critic_hidden_dims: tuple[int, ...] = (1024, 1024, 512)  # paper
     activation: str = "elu"                                   # paper
-    init_noise_std: float = 0.8                               # paper
+    init_noise_std: float = 0.8                               # paper (gaussian only)
+    distribution: str = "gaussian"                            # gaussian (paper) | beta (bounded, ours)
     obs_normalization: bool = True
     num_learning_epochs: int = 5                              # paper
     num_mini_batches: int = 4                                 # paper
@@ -27,8 +37,7 @@ class PPOConfig:
 
     def to_rsl_rl(self) -> dict:
         actor = {"class_name": "MLPModel", "hidden_dims": list(self.actor_hidden_dims), "activation": self.activation,
-                 "obs_normalization": self.obs_normalization,
-                 "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": self.init_noise_std}}
+                 "obs_normalization": self.obs_normalization, "distribution_cfg": self.distribution_cfg()}
         critic = {"class_name": "MLPModel", "hidden_dims": list(self.critic_hidden_dims), "activation": self.activation,
                   "obs_normalization": self.obs_normalization}
         algorithm = {"class_name": "PPO", "num_learning_epochs": self.num_learning_epochs,
@@ -39,6 +48,15 @@ class PPOConfig:
         return {"num_steps_per_env": self.num_steps_per_env, "save_interval": self.save_interval,
                 "obs_groups": {"actor": ["policy"], "critic": ["policy"]},
                 "actor": actor, "critic": critic, "algorithm": algorithm, "logger": "tensorboard"}
+
+    def distribution_cfg(self) -> dict:
+        """rsl-rl's ``distribution_cfg`` of the actor."""
+        if self.distribution not in DISTRIBUTIONS:
+            raise ValueError(f"ppo.distribution={self.distribution!r}; expected one of {sorted(DISTRIBUTIONS)}")
+        cfg = {"class_name": DISTRIBUTIONS[self.distribution]}
+        if self.distribution == "gaussian":
+            cfg["init_std"] = self.init_noise_std
+        return cfg
 
     def as_dict(self) -> dict:
         return asdict(self)

@@ -103,6 +103,7 @@ def _evaluate_and_export(cfg: TrainRLConfig, runner, env, catch, out: Path, star
     """Export the current actor, evaluate it per object, log; returns (meta, target reached)."""
     meta = ExpertMeta(hand=cfg.hand, objects=list(cfg.objects), obs_dim=env.obs_dim, num_actions=env.num_actions,
                       hidden_dims=list(cfg.ppo.actor_hidden_dims), activation=cfg.ppo.activation,
+                      distribution=cfg.ppo.distribution,
                       train={"command": "telecatch train-rl " + " ".join(sys.argv[2:]), "config": asdict(cfg),
                              "seed": cfg.seed, "iterations": runner.current_learning_iteration,
                              "env_steps": runner.current_learning_iteration * cfg.num_envs * cfg.ppo.num_steps_per_env,

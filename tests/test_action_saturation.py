@@ -41,3 +41,10 @@ def test_report_lists_the_dimensions_over_the_limit_worst_first_and_warns():
 def test_bad_input_names_the_expected_form(actions, names, match):
     with pytest.raises(ValueError, match=match):
         saturation_report(actions, names)
+
+
+@pytest.mark.parametrize("kwargs,match", [({"limit": 20}, "limit=20; expected a fraction of frames in \\[0, 1\\]"),
+                                          ({"tol": -0.1}, "tol=-0.1; expected a fraction of the action range")])
+def test_bad_limit_or_tolerance_names_the_field(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        saturation_report(ACTIONS, **kwargs)

@@ -31,9 +31,18 @@ def bound_fractions(actions, low: float = -1.0, high: float = 1.0, tol: float = 
     return at_bound.mean(axis=0)
 
 
+def check_settings(limit: float, tol: float) -> None:
+    """ValueError naming the field when ``limit`` is not a fraction or ``tol`` not a fraction below one half."""
+    if not 0.0 <= limit <= 1.0:
+        raise ValueError(f"limit={limit}; expected a fraction of frames in [0, 1]")
+    if not 0.0 <= tol < 0.5:
+        raise ValueError(f"tol={tol}; expected a fraction of the action range in [0, 0.5)")
+
+
 def saturation_report(actions, names: Sequence[str] | None = None, limit: float = DEFAULT_LIMIT,
                       tol: float = DEFAULT_TOL, low: float = -1.0, high: float = 1.0) -> dict:
     """Per-dimension bound fractions, the dimensions over ``limit`` (worst first) and the verdict."""
+    check_settings(limit, tol)
     frac = bound_fractions(actions, low, high, tol)
     names = list(names) if names is not None else [f"action[{i}]" for i in range(len(frac))]
     if len(names) != len(frac):
@@ -92,6 +101,10 @@ class CheckActionsConfig:
 
 def run(cfg: CheckActionsConfig) -> int:
     """Print the report; exit status 1 when a dimension is over the limit (a check, like a linter)."""
+    try:
+        check_settings(cfg.limit, cfg.tol)
+    except ValueError as err:
+        raise SystemExit(f"telecatch check-actions: --{err}") from None
     root = Path(cfg.root)
     if not cfg.root or not (root / "meta" / "info.json").is_file():
         raise SystemExit(f"telecatch check-actions: --root={cfg.root!r} is not a LeRobot dataset folder; expected "
@@ -108,6 +121,5 @@ def run(cfg: CheckActionsConfig) -> int:
     return 0 if report["passed"] else 1
 
 
-__all__ = ["bound_fractions", "saturation_report", "saturation_warning", "dataset_actions", "action_names",
-           "dataset_saturation", "CheckActionsConfig",
-           "run", "DEFAULT_LIMIT", "DEFAULT_TOL"]
+__all__ = ["bound_fractions", "check_settings", "saturation_report", "saturation_warning", "dataset_actions",
+           "action_names", "dataset_saturation", "CheckActionsConfig", "run", "DEFAULT_LIMIT", "DEFAULT_TOL"]

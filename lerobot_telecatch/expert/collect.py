@@ -113,9 +113,10 @@ def _collect_pending(cfg: CollectConfig, checkpoint: Path, work: WorkDir, pendin
 
 
 def _merge_and_describe(cfg: CollectConfig, root: Path, work: WorkDir, units: list[Unit], checkpoint: Path,
-                        expert_meta: ExpertMeta, session_timing: dict, t0: float) -> Counts:
+                        expert_meta: ExpertMeta, session_timing: dict, t0: float) -> tuple[Counts, dict]:
     """Merge every unit into <root>.merging with the dataset's metadata, then rename it to ``root`` (so
-    ``root`` either does not exist or is complete). Returns the counts of the whole collection."""
+    ``root`` either does not exist or is complete). Returns the counts of the whole collection and the
+    collection record written to ``meta/telecatch_collection.json``."""
     counts = Counts(cfg.objects)  # from what is stored (every node, every session)
     counts.timing = session_timing
     _count_stored(units, work, counts)
@@ -124,11 +125,11 @@ def _merge_and_describe(cfg: CollectConfig, root: Path, work: WorkDir, units: li
     t_merge = time.perf_counter()
     episodes = merge_shards(work, units, cfg.repo_id, merging)
     counts.timing["merge_s"] = time.perf_counter() - t_merge
-    write_metadata(cfg, merging, checkpoint, expert_meta, episodes, counts, time.time() - t0)
+    collection = write_metadata(cfg, merging, checkpoint, expert_meta, episodes, counts, time.time() - t0)
     os.replace(merging, root)
     if not cfg.keep_parts:
         shutil.rmtree(work.root, ignore_errors=True)
-    return counts
+    return counts, collection
 
 
 def _features(cfg: CollectConfig) -> dict:
@@ -177,6 +178,6 @@ def run(cfg: CollectConfig) -> int:
               f"other nodes are not in {work.root} yet. Gather every node's {work.root.name}/units there, then "
               "run the same command with --resume (and --num_nodes=1) to merge.")
         return 0
-    counts = _merge_and_describe(cfg, root, work, units, checkpoint, expert_meta, counts.timing, t0)
-    print(counts.summary(root, cfg))
+    counts, collection = _merge_and_describe(cfg, root, work, units, checkpoint, expert_meta, counts.timing, t0)
+    print(counts.summary(root, cfg, collection["action_saturation"]))
     return 0

@@ -58,10 +58,9 @@ class Counts:
                          f"({c['dropped']}/{c['too_far']}) | {c['unfilled_slots']} | {acc} |")
         return "\n".join(lines)
 
-    def summary(self, root: Path, cfg: CollectConfig) -> str:
-        """The text ``telecatch collect`` prints at the end (with the action-bound warning, if any)."""
+    def summary(self, root: Path, cfg: CollectConfig, saturation: dict | None = None) -> str:
+        """The text ``telecatch collect`` prints at the end (with ``saturation``'s action-bound warning, if any)."""
         tot = self.totals()
-        saturation = json.loads((root / COLLECTION_META).read_text()).get("action_saturation")
         warning = saturation_warning(saturation) if saturation else None
         return (f"\nQ(tau): no drop and final object-palm distance < delta = {cfg.delta} m"
                 + (" (keep_all: filter OFF, failing episodes kept)" if cfg.keep_all else "") + "\n" + self.table()
@@ -120,12 +119,13 @@ def _collection(cfg: CollectConfig, root: Path, checkpoint: Path, expert_meta: E
 
 
 def write_metadata(cfg: CollectConfig, root: Path, checkpoint: Path, expert_meta: ExpertMeta, episodes: list[dict],
-                   counts: Counts, wall_s: float) -> None:
-    """The dataset's telecatch metadata files and its card."""
+                   counts: Counts, wall_s: float) -> dict:
+    """The dataset's telecatch metadata files and its card; returns the collection record it wrote."""
     from .card import render_card
 
     lines = "".join(json.dumps(e, sort_keys=True) + "\n" for e in episodes)
     atomic_write_bytes(root / EPISODES_META, lines.encode())
-    atomic_write_json(root / COLLECTION_META,
-                      _collection(cfg, root, checkpoint, expert_meta, episodes, counts, wall_s))
+    collection = _collection(cfg, root, checkpoint, expert_meta, episodes, counts, wall_s)
+    atomic_write_json(root / COLLECTION_META, collection)
     (root / "README.md").write_text(render_card(root, repo_id=cfg.repo_id))
+    return collection

@@ -146,6 +146,9 @@ def test_metadata_card_and_split_lists(collected):
     assert info["splits"] == {"train": "0:4", "val": "4:6"}  # LeRobot's own split field
     assert col["quality"]["delta_m"] == 0.1 and col["quality"]["filter_enabled"] is False
     assert col["storage"]["point_cloud_grid_m"] == 2.0 ** -10
+    import mujoco
+
+    assert col["software"]["mujoco"] == mujoco.__version__   # the physics that made the episodes
     for name in TEST_OBJECTS:
         c = col["counts"]["per_object"][name]
         assert (c["kept"], c["train"], c["val"], c["discarded"]) == (3, 2, 1, 0)

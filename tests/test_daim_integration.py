@@ -105,6 +105,9 @@ def test_eval_teleop_three_modes(tiny_checkpoint, tmp_path):
     assert set(res["methods"]) == {"Still hand", "Fixed-time grasp", "Tele-Pure", "policy:dp", "Tele-Catch(dp)",
                                    "switch:dp"}
     assert all(m["mean"]["trials"] == 2 for m in res["methods"].values())
+    import mujoco
+
+    assert res["versions"]["mujoco"] == mujoco.__version__   # the physics that made these numbers
     # the baseline rows are the baselines module's policies on the same env seeds
     from lerobot_env_telecatch.catch_env import TelecatchEnv
     from lerobot_telecatch.baselines import still_cup, success_rate

@@ -33,9 +33,11 @@ def headless_ball():
 
 @pytest.fixture(scope="module")
 def shipped_expert():
-    from lerobot_telecatch.expert.checkpoint import ExpertPolicy, shipped_expert_dir
+    """The Gaussian ``expert_shadow`` the digests were recorded with (no longer the hand's default)."""
+    from lerobot_telecatch.core.resources import package_file
+    from lerobot_telecatch.expert.checkpoint import ExpertPolicy
 
-    return ExpertPolicy.load(shipped_expert_dir("shadow"))
+    return ExpertPolicy.load(package_file("checkpoints/expert_shadow"))
 
 
 def test_hooks_see_the_reset_and_each_step_in_order(headless_ball):

@@ -62,10 +62,12 @@ def test_distribution_setting_maps_to_rsl_rl_and_rejects_unknown_names():
 
 
 def test_old_expert_json_without_distribution_loads_as_gaussian():
-    from lerobot_telecatch.expert.checkpoint import ExpertPolicy, shipped_expert_dir
+    from lerobot_telecatch.core.resources import package_file
+    from lerobot_telecatch.expert.checkpoint import ExpertPolicy
 
-    expert = ExpertPolicy.load(shipped_expert_dir("shadow"))
-    assert "distribution" not in json.loads((shipped_expert_dir("shadow") / "expert.json").read_text())
+    folder = package_file("checkpoints/expert_shadow")   # written before `distribution` existed
+    expert = ExpertPolicy.load(folder)
+    assert "distribution" not in json.loads((folder / "expert.json").read_text())
     assert expert.meta.distribution == "gaussian" and expert.meta.mlp_outputs == expert.meta.num_actions
 
 

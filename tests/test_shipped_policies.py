@@ -18,7 +18,8 @@ from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 from lerobot_telecatch.core.resources import package_file, resolve_policy_path, shipped_policy_names
 
 BIN = Path(sys.executable).parent
-SHIPPED = {"dp_u3r_shadow": "shadow", "dp_u3r_linker16": "linker16", "dp_u3r_shadow_beta": "shadow"}  # name -> hand
+SHIPPED = {"dp_u3r_shadow": "shadow", "dp_u3r_linker16": "linker16", "dp_u3r_shadow_beta": "shadow",
+           "dp_u3r_linker16_beta": "linker16"}  # name -> hand
 
 
 def _folder(name: str) -> Path:

@@ -4,6 +4,7 @@ Expert skill tests use a tiny random-weight expert written with ``export_actor``
 open-loop ones replay one recorded observation stream to several operators, so any difference between
 their outputs comes from the error model under test. Heuristic-skill tests keep ``skill="heuristic"``.
 """
+import json
 from types import SimpleNamespace
 
 import numpy as np
@@ -175,13 +176,25 @@ def test_the_profiles_expert_checkpoint_wins_over_the_shipped_expert(env, tiny_e
     folder = tiny_expert_folder(tiny_expert, tmp_path / "other")
     op = SyntheticOperator.for_env(_with(expert_checkpoint=str(folder)), env)
     assert op.skill == "expert" and op.expert.meta.train.get("iterations") == 0   # the tiny one, not the shipped
-    shipped_iterations = SyntheticOperator.for_env(_with(expert_checkpoint=None), env).expert.meta.train["iterations"]
-    assert shipped_iterations > 0
-    by_name = SyntheticOperator.for_env(_with(expert_checkpoint="expert_{hand}"), env)
-    assert by_name.expert.meta.train["iterations"] == shipped_iterations
+    default = SyntheticOperator.for_env(_with(expert_checkpoint=None), env).expert.meta
+    assert default.train["iterations"] == json.loads((shipped / "expert.json").read_text())["train"]["iterations"]
+    by_name = SyntheticOperator.for_env(_with(expert_checkpoint="expert_{hand}_seed5"), env).expert.meta
+    seed5 = json.loads((shipped.parent / "expert_shadow_seed5" / "expert.json").read_text())
+    assert by_name.train["seed"] == seed5["train"]["seed"] != default.train["seed"]
     from lerobot_telecatch.daim.operator_profile import expert_candidates
 
     assert expert_candidates("shadow", _with(expert_checkpoint=str(folder))) == [folder]
+
+
+@pytest.mark.parametrize("profile", ["expert", "novice"])
+def test_the_shipped_profiles_skill_is_the_gaussian_expert_whatever_the_default(env, profile):
+    """The operators' skill does not follow the hand's default expert (core.defaults): ``expert`` and ``novice``
+    name ``expert_{hand}``, the Gaussian PPO expert their tables were measured with."""
+    from lerobot_telecatch.core.resources import package_file
+
+    meta = SyntheticOperator.for_env(load_profile(profile), env).expert.meta
+    gaussian = json.loads((package_file("checkpoints/expert_shadow") / "expert.json").read_text())
+    assert meta.distribution == "gaussian" and meta.train["iterations"] == gaussian["train"]["iterations"]
 
 
 def tiny_expert_folder(expert, root):

@@ -13,6 +13,7 @@ from lerobot_env_telecatch.hands import get_hand, hand_names
 from lerobot_env_telecatch.objects import get_object, object_names
 from lerobot_env_telecatch.scene import N_BASE, build_scene
 
+from lerobot_telecatch.core.defaults import default_roles
 from lerobot_telecatch.core.resources import package_file, shipped_policy_names
 
 
@@ -27,10 +28,12 @@ def checkpoint_rows() -> list[dict]:
     rows, policies = [], set(shipped_policy_names())
     for folder in sorted(p for p in package_file("checkpoints").iterdir() if p.is_dir()):
         if (folder / "expert.safetensors").is_file():
-            rows.append({"name": folder.name, "kind": "expert (PPO)", "path": str(folder)})
+            rows.append({"name": folder.name, "kind": "expert (PPO)", "path": str(folder),
+                         "default_for": default_roles(folder.name)})
         elif folder.name in policies:
             kind = json.loads((folder / "config.json").read_text()).get("type", "policy")
-            rows.append({"name": folder.name, "kind": f"policy ({kind})", "path": str(folder)})
+            rows.append({"name": folder.name, "kind": f"policy ({kind})", "path": str(folder),
+                         "default_for": default_roles(folder.name)})
     return rows
 
 
@@ -73,7 +76,8 @@ def run(cfg: ListConfig) -> int:
     print(f"  {'name':<11} {'split':<7} {'mass kg':>7} {'size m':>6} {'parts':>5}")
     for o in objects:
         print(f"  {o['name']:<11} {o['split']:<7} {o['mass_kg']:>7.3f} {o['size_m']:>6.3f} {o['parts']:>5}")
-    print("\nShipped checkpoints (telecatch list --checkpoint=NAME prints the folder):")
+    print("\nShipped checkpoints (telecatch list --checkpoint=NAME prints the folder; * = a hand's default):")
     for c in checkpoints:
-        print(f"  {c['name']:<22} {c['kind']:<18} {c['path']}")
+        mark = f"* {', '.join(c['default_for'])}" if c["default_for"] else ""
+        print(f"  {c['name']:<22} {c['kind']:<18} {mark:<20} {c['path']}")
     return 0

@@ -30,6 +30,7 @@ import numpy as np
 from ..core import episode
 from ..core.daim_config import DAIMConfig, parse_mixer_spec
 from ..core.keys import AGENT_POS, TELEOP_ACTION, TELEOP_VALID
+from ..core.versions import stack_versions
 from ..policies.runtime import LoadedPolicy, LookaheadPlan, load_policy, plan_ahead, policy_step, start_episode
 from .agency import episode_agency, summarise
 from .intent import get_intent, intent_error
@@ -263,7 +264,8 @@ def evaluate(cfg: EvalTeleopConfig) -> dict:
     loaded = {n: load_policy(p, cfg.device, n_action_steps, name=n, field=f"policies.{n}")
               for n, p in cfg.policies.items()}
     space, normalize = agency_space(loaded)
-    results: dict = {"config": {k: v for k, v in vars(cfg).items()}, "agency_space": space, "methods": {}}
+    results: dict = {"config": {k: v for k, v in vars(cfg).items()}, "versions": stack_versions(),
+                     "agency_space": space, "methods": {}}
     methods = build_methods(cfg)
     bar = tqdm(total=len(methods) * len(objects) * cfg.trials, desc="eval-teleop", disable=not cfg.progress)
     for method in methods:

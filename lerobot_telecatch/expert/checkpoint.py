@@ -111,7 +111,9 @@ class ExpertPolicy(nn.Module):
 
 
 def shipped_expert_dir(hand: str) -> Path:
-    """Where the trained expert for ``hand`` ships (package data ``checkpoints/expert_<hand>``, the embedded default)."""
+    """The folder of the default expert for ``hand`` (package data ``checkpoints/<name>``; the name from
+    ``core.defaults``: ``expert_shadow_beta``, ``expert_linker16_beta``)."""
+    from ..core.defaults import default_checkpoint
     from ..core.resources import package_file
 
-    return package_file(f"checkpoints/expert_{hand}")
+    return package_file(f"checkpoints/{default_checkpoint(hand, 'expert')}")

@@ -9,6 +9,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from ..core.dataset_schema import CLOUD_GRID_M, FPS, SPLITS
+from ..core.versions import stack_versions
 from .action_saturation import dataset_saturation, saturation_warning
 from .checkpoint import ExpertMeta
 from .collect_config import CollectConfig, catch_config, file_sha256
@@ -111,7 +112,7 @@ def _collection(cfg: CollectConfig, root: Path, checkpoint: Path, expert_meta: E
                    "hand": expert_meta.hand, "objects": expert_meta.objects,
                    "train_command": expert_meta.train.get("command"), "train_seed": expert_meta.train.get("seed"),
                    "iterations": expert_meta.train.get("iterations")},
-        "software": {"lerobot": lerobot.__version__, "python": sys.version.split()[0]},
+        "software": {"lerobot": lerobot.__version__, "python": sys.version.split()[0], **stack_versions()},
         "command": "telecatch collect " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["collect"] else None,
         "wall_s": round(wall_s, 1),
         "timing_s": {k: round(v, 3) for k, v in counts.timing.items()},

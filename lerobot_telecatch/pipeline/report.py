@@ -10,6 +10,8 @@ import platform
 import time
 from pathlib import Path
 
+from ..core.defaults import default_checkpoint
+from ..core.versions import stack_versions
 from . import paper_numbers
 from .stages import SHIPPED_LABEL
 
@@ -20,11 +22,13 @@ DIFFERENCES_FROM_PAPER = """\
   paper's LinkerHand-L20.
 - **Objects**: the paper's 13 categories rebuilt from convex primitives by this project's code (sizes and
   masses chosen to be plausible), not the paper's meshes.
-- **Operator**: a seeded synthetic operator (the RL expert's plan seen through a reaction delay, perception
+- **Operator**: a seeded synthetic operator (a PPO expert's plan seen through a reaction delay, perception
   noise and the paper's four error types: timing, pose, force, retargeting, plus tremor) plays the human;
-  the paper used people with a glove. Its `novice` / `expert` profiles are in `configs/operators/`.
-- **Expert**: PPO with a smaller network ([512, 256, 128]) and 128 envs x 16 steps, sized for 2 CPU cores
-  (`configs/expert/README.md`).
+  the paper used people with a glove. Its `novice` / `expert` profiles are in `configs/operators/`; their
+  plan comes from the Gaussian expert `expert_<hand>`, not from the expert that collected the dataset.
+- **Expert**: PPO with a smaller network ([512, 256, 128]) and 128 envs x 16 steps, sized for 2 CPU cores;
+  the dataset comes from the hand's default expert (`telecatch list` marks it: the bounded Beta experts
+  `expert_shadow_beta` and `expert_linker16_beta`), see `configs/expert/README.md`.
 - **Scale**: the dataset size and training steps of this run are in the Setup section; the paper trained
   on 5000 + 1000 episodes per object on a GPU.
 """
@@ -103,7 +107,8 @@ def render_report(ctx: dict) -> str:
                                   for n in h.get("train", {})), ""]
         if any(SHIPPED_LABEL in m for res in h.get("teleop_results", {}).values() for m in res["methods"]):
             lines += [f"Rows `{SHIPPED_LABEL}` run the DP-U3R shipped with the package "
-                      f"(`lerobot_telecatch/checkpoints/dp_u3r_{hand}`, trained to the recipe of its README on a "
+                      f"(`lerobot_telecatch/checkpoints/{default_checkpoint(hand, 'policy')}`, trained to the recipe "
+                      "of its README on a "
                       "larger dataset), not this run's policy: they show what full training gives, the other "
                       "policy rows what this run's own training gives.", ""]
         for key, res in h.get("teleop_results", {}).items():
@@ -208,7 +213,9 @@ def machine_description() -> str:
     import torch
 
     gpu = torch.cuda.get_device_name(0) if torch.cuda.is_available() else "no GPU"
-    return f"{platform.machine()} {os.cpu_count()} cores, {gpu}, Python {platform.python_version()}, torch {torch.__version__}"
+    v = stack_versions()
+    return (f"{platform.machine()} {os.cpu_count()} cores, {gpu}, Python {platform.python_version()}, torch "
+            f"{torch.__version__}, mujoco {v['mujoco']}, lerobot {v['lerobot']}")
 
 
 def load_json(path: str | Path | None):

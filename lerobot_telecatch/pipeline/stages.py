@@ -11,6 +11,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from ..core.defaults import default_checkpoint
 from ..core.resources import config_path, resolve_policy_path, shipped_policy_names
 from .config import PipelineConfig
 from .train_log import last_progress, parse_train_log, write_curves
@@ -24,8 +25,9 @@ def policy_label(name: str) -> str:
 
 
 def shipped_policies(cfg: PipelineConfig, hand: str) -> dict[str, str]:
-    """{"DP-U3R (shipped)": folder} when ``evaluate.shipped_policy`` is on and a DP-U3R ships for ``hand``."""
-    name = f"dp_u3r_{hand}"
+    """{"DP-U3R (shipped)": folder} when ``evaluate.shipped_policy`` is on and a DP-U3R ships for ``hand``
+    (the hand's default policy, ``core.defaults``)."""
+    name = default_checkpoint(hand, "policy")
     if not cfg.evaluate.shipped_policy or name not in shipped_policy_names():
         return {}
     return {SHIPPED_LABEL: str(resolve_policy_path(name))}

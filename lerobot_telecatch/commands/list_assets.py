@@ -28,12 +28,12 @@ def checkpoint_rows() -> list[dict]:
     rows, policies = [], set(shipped_policy_names())
     for folder in sorted(p for p in package_file("checkpoints").iterdir() if p.is_dir()):
         if (folder / "expert.safetensors").is_file():
-            rows.append({"name": folder.name, "kind": "expert (PPO)", "path": str(folder),
-                         "default_for": default_roles(folder.name)})
+            kind = "expert (PPO)"
         elif folder.name in policies:
-            kind = json.loads((folder / "config.json").read_text()).get("type", "policy")
-            rows.append({"name": folder.name, "kind": f"policy ({kind})", "path": str(folder),
-                         "default_for": default_roles(folder.name)})
+            kind = f"policy ({json.loads((folder / 'config.json').read_text()).get('type', 'policy')})"
+        else:
+            continue
+        rows.append({"name": folder.name, "kind": kind, "path": str(folder), "default_for": default_roles(folder.name)})
     return rows
 
 

@@ -87,7 +87,6 @@ def on_message(msg, counts: Counts, bar) -> None:
 
 def _collection(cfg: CollectConfig, root: Path, checkpoint: Path, expert_meta: ExpertMeta, episodes: list[dict],
                 counts: Counts, wall_s: float) -> dict:
-    import lerobot
     from lerobot_env_telecatch.objects import get_object
 
     n_val = n_val_episodes(cfg.episodes_per_object, cfg.val_fraction)
@@ -112,7 +111,7 @@ def _collection(cfg: CollectConfig, root: Path, checkpoint: Path, expert_meta: E
                    "hand": expert_meta.hand, "objects": expert_meta.objects,
                    "train_command": expert_meta.train.get("command"), "train_seed": expert_meta.train.get("seed"),
                    "iterations": expert_meta.train.get("iterations")},
-        "software": {"lerobot": lerobot.__version__, "python": sys.version.split()[0], **stack_versions()},
+        "software": {"python": sys.version.split()[0], **stack_versions()},   # lerobot, mujoco, torch, ...
         "command": "telecatch collect " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["collect"] else None,
         "wall_s": round(wall_s, 1),
         "timing_s": {k: round(v, 3) for k, v in counts.timing.items()},

@@ -51,8 +51,8 @@ def interleaved(policy, batches: list[dict], reps: int, mixer: str) -> dict:
             batch = batches[i % len(batches)]
             for name, pol in (("plain", policy), ("daim", mixed)):
                 t = time.perf_counter()
-                if name == "daim" and mixer == "guarded":  # its per-tick authority update (select_action's)
-                    mixed._daim_handle.update_authority(batch)
+                if name == "daim":  # guarded / steady: the per-tick update select_action runs (a no-op otherwise)
+                    mixed._daim_handle.control_tick(batch)
                 pol.predict_action_chunk(dict(batch), noise=noise)
                 if i >= 3:
                     times[name].append(time.perf_counter() - t)
@@ -101,8 +101,7 @@ def hook_cost_us(reps: int = 2000, mixer: str = "daim") -> float:
     times = []
     for _ in range(reps):
         t = time.perf_counter()
-        if mixer == "guarded":  # its per-tick authority update (select_action's), one per chunk at n_action_steps=1
-            handle.update_authority(batch)
+        handle.control_tick(batch)  # guarded / steady: select_action's per-tick update, one per chunk at n_action_steps=1
         sched.context = handle.build_context(batch)
         sched.inner.num_inference_steps = 10
         sched.set_timesteps(10)

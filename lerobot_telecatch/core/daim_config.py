@@ -10,7 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-MIXERS = ("none", "teleop", "daim", "switch", "forward_diffuse", "handover", "guarded")
+MIXERS = ("none", "teleop", "daim", "switch", "forward_diffuse", "handover", "guarded", "steady", "anchored")
+EARNED_AUTHORITY_MIXERS = ("guarded", "steady", "anchored")  # the mixers whose operator weight is earned tick by tick
 
 
 @dataclass
@@ -34,7 +35,14 @@ class DAIMConfig:
       rises to 1 over ``authority_rise_s`` while it is secure and falls back to 0 over ``authority_fall_s``
       while it is not (a slipping grasp hands the robot back to the policy within ~0.1 s); every action
       dimension gets max(DAIM's alpha_max, w), ramped over the denoising steps as Eq. 12. w advances once a
-      control tick (``select_action``) at ``control_hz`` and restarts at 0 with ``policy.reset()``.
+      control tick (``select_action``) at ``control_hz`` and restarts at 0 with ``policy.reset()``;
+      ``steady`` (ours, session 12): ``guarded`` on a steadied reference: the operator's reference passes a
+      critically damped second-order low-pass (two first-order stages at ``steady_cutoff_hz``, updated once a
+      control tick) before it is mixed, as surgical teleoperation filters physiological tremor (8-12 Hz):
+      a 10 Hz tremor keeps ~4% of its amplitude at 2 Hz, a deliberate 0.5 Hz motion ~94%;
+      ``anchored`` (ours, session 12): ``guarded`` whose grasp must also stay where it held the object: the
+      closest object-palm distance since the operator's weight was last 0 is the grasp's anchor, and an object
+      more than ``slip_margin_m`` farther than it is slipping (not secure), however slowly it drifts.
     """
 
     mixer: str = "daim"
@@ -55,7 +63,10 @@ class DAIMConfig:
     arm_dims: int = 6                # handover: the first arm_dims action dimensions move the arm (base x..yaw)
     authority_rise_s: float = 0.5    # guarded: seconds of a secure grasp for the operator's weight to reach 1
     authority_fall_s: float = 0.1    # guarded: seconds of an insecure grasp for it to fall back to 0
-    control_hz: float = 60.0         # guarded: control ticks per second (the env's 60 Hz): w's clock
+    control_hz: float = 60.0         # guarded / steady: control ticks per second (the env's 60 Hz): w's and
+                                     # the filter's clock
+    steady_cutoff_hz: float = 2.0    # steady: the reference filter's per-stage cutoff (Hz)
+    slip_margin_m: float = 0.01      # anchored: how much farther than its anchor the object may drift (m)
 
     def __post_init__(self) -> None:
         if self.mixer not in MIXERS:
@@ -72,8 +83,12 @@ class DAIMConfig:
         for name in ("authority_rise_s", "authority_fall_s"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name}={getattr(self, name)}; expected a duration >= 0 (s)")
+        if not self.slip_margin_m >= 0:
+            raise ValueError(f"slip_margin_m={self.slip_margin_m}; expected a distance >= 0 (m)")
         if not self.control_hz > 0:
             raise ValueError(f"control_hz={self.control_hz}; expected a rate > 0 (Hz)")
+        if not 0 < self.steady_cutoff_hz < self.control_hz / 2:
+            raise ValueError(f"steady_cutoff_hz={self.steady_cutoff_hz}; expected a frequency in (0, control_hz / 2) Hz")
         if self.arm_dims < 0:
             raise ValueError(f"arm_dims={self.arm_dims}; expected a count >= 0")
         if not 0.0 <= self.switch_step_fraction <= 1.0:

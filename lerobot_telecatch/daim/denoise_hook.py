@@ -19,8 +19,9 @@ Batch keys (what LeRobot's ``preprocess_observation`` makes of the wrapper's obs
   ``observation.teleop_action``  (B, A) the reference in the *env's* action space ([-1, 1] targets)
   ``observation.teleop_valid``   (B,) or (B, 1) 1 = fresh reference, 0 = none (silent glove)
   ``observation.object_dynamics`` (B, 6) object linear (m/s) and angular (rad/s) velocity, world frame
-  ``observation.object_relative`` (B, 4) object-palm distance (m), relative velocity (m/s) (``handover`` and
-                                  ``guarded`` only; ``guarded`` reads it every control tick in ``select_action``)
+  ``observation.object_relative`` (B, 4) object-palm distance (m), relative velocity (m/s) (``handover``,
+                                  ``guarded`` and ``steady`` only; the last two read it every control tick in
+                                  ``select_action``, where ``steady`` also advances its reference filter)
 The reference is mapped into the policy's normalised action space by ``action_normalizer`` (built
 from the policy's preprocessor stats with ``action_normalizer_from_processor``).
 """
@@ -34,13 +35,13 @@ from typing import Callable
 import torch
 from torch import Tensor
 
-from ..core.daim_config import register_denoise_hook
+from ..core.daim_config import EARNED_AUTHORITY_MIXERS, register_denoise_hook
 from ..core.keys import ACTION as ACTION_KEY
 from ..core.keys import OBJECT_DYNAMICS_KEY, OBJECT_RELATIVE_KEY, TELEOP_ACTION_KEY, TELEOP_VALID_KEY
 from .action_normalizer import (AffineActionNormalizer, action_normalizer_from_processor,  # noqa: F401
                                 action_normalizer_from_stats)  # (re-exported: the hook's public names)
-from .schedule import (DAIMConfig, authority_step, dynamics_gains, guarded_alpha, handover_gains, handover_weights,
-                       is_secure, mix, mixer_weights)
+from .schedule import (DAIMConfig, anchored_tick, authority_step, dynamics_gains, guarded_alpha, handover_gains, handover_weights,
+                       is_secure, lowpass_coefficient, mix, mixer_weights, steady_step)
 
 _log = logging.getLogger(__name__)
 
@@ -196,7 +197,9 @@ class DAIMHandle:
         policy.predict_action_chunk = self.predict_action_chunk
         policy.select_action = self.select_action
         policy.reset = self.reset
-        self.authority: list[float] | None = None  # guarded: B, the operator's earned weight (None: all 0)
+        self.authority: list[float] | None = None  # guarded / steady: B, the operator's earned weight (None: all 0)
+        self.steadied: tuple[Tensor, Tensor, Tensor] | None = None  # steady: the reference filter's state (steady_step)
+        self.anchors: list[float | None] | None = None  # anchored: B, each grasp's anchor distance (m; anchored_tick)
         self.last_valid: list[bool] | None = None   # B, of the last chunk
         self.last_a_max: list[float] | None = None  # B, of the last chunk
         self.n_chunks = 0
@@ -243,10 +246,12 @@ class DAIMHandle:
                 self._warned_missing = True
             return None
         ref, valid = _reference(batch)                       # (B, A), B
+        if self.cfg.mixer == "steady" and self.steadied is not None and self.steadied[1].shape == ref.shape:
+            ref = torch.where(torch.tensor(valid, device=ref.device)[:, None], self.steadied[1].to(ref), ref)
         x_ref = self.action_normalizer(ref)[:, None, :]       # (B, 1, A)
         if OBJECT_DYNAMICS_KEY in batch:
             rows = _rows(batch[OBJECT_DYNAMICS_KEY], len(valid))  # B x 6: v (m/s), w (rad/s); NaN = unknown
-        elif self.cfg.mixer in ("daim", "switch", "handover", "guarded"):
+        elif self.cfg.mixer in ("daim", "switch", "handover", *EARNED_AUTHORITY_MIXERS):
             raise KeyError(f"the {self.cfg.mixer!r} mixer needs the object's velocity under {OBJECT_DYNAMICS_KEY!r} "
                            "(operator_env.OperatorWrapper adds it; operator_dynamics='estimate' when the state is "
                            "not privileged)")
@@ -261,7 +266,7 @@ class DAIMHandle:
             relative = _relative_rows(batch, len(valid))  # B x 4: distance (m), relative velocity (m/s)
             arm_hand = [handover_gains(d, r, self.cfg) for d, r in zip(rows, relative)]
             ctx.a_arm, ctx.a_max = [g[0] for g in arm_hand], [g[1] for g in arm_hand]
-        elif self.cfg.mixer == "guarded":
+        elif self.cfg.mixer in EARNED_AUTHORITY_MIXERS:
             ctx.a_max = [guarded_alpha(a, w) for a, w in zip(ctx.a_max, self.earned(len(valid)))]
         return ctx
 
@@ -279,38 +284,65 @@ class DAIMHandle:
 
     @torch.no_grad()
     def select_action(self, batch: dict, noise: Tensor | None = None, **kwargs) -> Tensor:
-        valid = None
-        if self.cfg.mixer == "guarded":  # this tick's validity, computed once for both uses
-            valid = _batch_validity(batch)
-            self.update_authority(batch, valid)
+        valid = self.control_tick(batch)
         self._flush_on_validity_change(batch, valid)
         return self._orig_select(batch, noise=noise, **kwargs)
 
+    def control_tick(self, batch: dict) -> list[bool] | None:
+        """What ``guarded`` / ``steady`` advance once a control tick (``select_action`` calls it): the earned
+        weight and ``steady``'s reference filter. Returns the batch's reference validity when it was computed
+        (None otherwise), so the caller need not compute it again."""
+        if self.cfg.mixer not in EARNED_AUTHORITY_MIXERS:
+            return None
+        valid = _batch_validity(batch)
+        self.update_authority(batch, valid)
+        if self.cfg.mixer == "steady":
+            self.update_steadied(batch)
+        return valid
+
     def reset(self, *args, **kwargs):
-        """``policy.reset()``: a new episode, so the operator's earned weight starts again at 0."""
+        """``policy.reset()``: a new episode, so the operator's earned weight starts again at 0 (and ``steady``'s
+        filter at the next reference)."""
         self.authority = None
+        self.steadied = None
+        self.anchors = None
         return self._orig_reset(*args, **kwargs)
 
     def earned(self, n_elements: int) -> list[float]:
-        """``guarded``: the B earned weights (0 for each element of a new episode or a new batch size)."""
+        """``guarded`` / ``steady``: the B earned weights (0 for each element of a new episode or a new batch size)."""
         if self.authority is None or len(self.authority) != n_elements:
             return [0.0] * n_elements
         return self.authority
 
     def update_authority(self, batch: dict, valid: list[bool] | None = None) -> list[float] | None:
-        """``guarded``: one control tick of each element's earned weight (``authority_step``): secure =
+        """``guarded`` / ``steady``: one control tick of each element's earned weight (``authority_step``): secure =
         a usable reference and the object secure in the hand (``is_secure`` on ``object_relative``).
         ``valid``: the batch's reference validity when the caller has it already (``_batch_validity``)."""
         if TELEOP_ACTION_KEY not in batch:
             return self.authority
         if OBJECT_RELATIVE_KEY not in batch:
-            raise KeyError(f"the 'guarded' mixer needs the object's motion relative to the palm under "
+            raise KeyError(f"the {self.cfg.mixer!r} mixer needs the object's motion relative to the palm under "
                            f"{OBJECT_RELATIVE_KEY!r} (operator_env.OperatorWrapper adds it)")
         valid = _reference(batch)[1] if valid is None else valid
         relative = _relative_rows(batch, len(valid))
+        if self.cfg.mixer == "anchored":
+            anchors = self.anchors if self.anchors is not None and len(self.anchors) == len(valid) else [None] * len(valid)
+            ticks = [anchored_tick(w, a, r, self.cfg, v) for w, a, r, v in zip(self.earned(len(valid)), anchors, relative, valid)]
+            self.authority, self.anchors = [t[0] for t in ticks], [t[1] for t in ticks]
+            return self.authority
         self.authority = [authority_step(w, v and is_secure(r, self.cfg), self.cfg)
                           for w, v, r in zip(self.earned(len(valid)), valid, relative)]
         return self.authority
+
+    def update_steadied(self, batch: dict) -> Tensor | None:
+        """``steady``: one control tick of the reference filter (``steady_step`` at ``steady_cutoff_hz``);
+        returns the steadied (B, A) reference in the env's action space (None without a reference)."""
+        if TELEOP_ACTION_KEY not in batch:
+            return None
+        ref, valid = _reference(batch)
+        a = lowpass_coefficient(self.cfg.steady_cutoff_hz, self.cfg.control_hz)
+        self.steadied = steady_step(self.steadied, ref, valid, a)
+        return self.steadied[1]
 
     def _flush_on_validity_change(self, batch: dict, valid: list[bool] | None = None) -> None:
         """A reference that appears or vanishes invalidates the queued chunk (fallback within one tick).

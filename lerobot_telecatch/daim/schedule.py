@@ -30,6 +30,11 @@ beta_w |w| / w0; both ramp over k as Eq. 12.
 ``guarded`` (ours): the operator's weight w is earned tick by tick while the object is secure
 (``authority_step``: to 1 over ``authority_rise_s``, back to 0 over ``authority_fall_s`` when it is not);
 every dimension's alpha_max is max(DAIM's, w) (``guarded_alpha``), ramped over k as Eq. 12.
+
+``anchored`` (ours): ``guarded`` whose secure test also holds the object to its anchor (``anchored_tick``).
+
+``steady`` (ours): ``guarded`` on the reference after ``steady_step`` (two first-order low-pass stages at
+``steady_cutoff_hz``, one update per control tick): tremor out, deliberate motion in.
 """
 from __future__ import annotations
 
@@ -126,7 +131,7 @@ def mixer_weights(cfg: DAIMConfig, n_steps: int, valid: Sequence[bool], u: Seque
         return [[float(v)] * n_steps for v in valid]
     if cfg.mixer == "switch":
         return [switch_schedule(n_steps, x, cfg) if v else [0.0] * n_steps for v, x in zip(valid, u)]
-    return [alpha_schedule(n_steps, a) if v else [0.0] * n_steps for v, a in zip(valid, a_max)]  # daim, guarded
+    return [alpha_schedule(n_steps, a) if v else [0.0] * n_steps for v, a in zip(valid, a_max)]  # daim, guarded, steady, anchored
 
 
 def is_secure(relative: Sequence[float], cfg: DAIMConfig) -> bool:
@@ -171,9 +176,48 @@ def authority_step(weight: float, secure: bool, cfg: DAIMConfig) -> float:
     return min(1.0, max(0.0, weight + (change if secure else -change)))
 
 
+def anchored_tick(weight: float, anchor: float | None, relative: Sequence[float], cfg: DAIMConfig,
+                  valid: bool = True) -> tuple[float, float | None]:
+    """``anchored``: one control tick of (earned weight, anchor). Secure = a usable reference, ``is_secure``,
+    and the object-palm distance ``relative[0]`` within ``slip_margin_m`` of the anchor (the closest distance
+    seen while secure since the weight was last 0; None: not yet anchored). The weight moves as
+    ``authority_step``; the anchor is forgotten when the weight is back at 0 (the policy holds the object
+    alone again: the next secure grasp is anchored anew)."""
+    distance = relative[0]
+    in_place = anchor is None or distance <= anchor + cfg.slip_margin_m
+    secure = valid and is_secure(relative, cfg) and in_place
+    new_weight = authority_step(weight, secure, cfg)
+    if new_weight == 0.0:
+        return new_weight, None
+    return new_weight, (min(distance, anchor) if anchor is not None else distance) if secure else anchor
+
+
 def guarded_alpha(a_max: float, authority: float) -> float:
     """``guarded``'s alpha_max for every action dimension: DAIM's (Eq. 13) or the earned weight, the larger."""
     return max(a_max, authority)
+
+
+def lowpass_coefficient(cutoff_hz: float, rate_hz: float) -> float:
+    """The smoothing factor a of a first-order low-pass y += a (x - y) sampled at ``rate_hz`` whose continuous
+    counterpart has its -3 dB point at ``cutoff_hz``: a = 1 - exp(-2 pi f_c / f_s)."""
+    return 1.0 - math.exp(-2.0 * math.pi * cutoff_hz / rate_hz)
+
+
+def steady_step(state: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None, ref: torch.Tensor,
+                valid: Sequence[bool], a: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """``steady``: one control tick of the reference filter, two first-order stages in cascade (a critically
+    damped second-order low-pass). ``state``: (stage 1 (B, A), stage 2 (B, A), seen (B, 1) bool), None before
+    the first tick; ``ref`` (B, A) this tick's reference. An element without a usable reference keeps its
+    state; one with its first usable reference (of the episode: the caller drops the state on a reset)
+    starts at it. Returns the new state; stage 2 is the steadied reference."""
+    ok = torch.tensor(valid, dtype=torch.bool, device=ref.device)[:, None]          # (B, 1)
+    if state is None or state[0].shape != ref.shape:
+        return ref.clone(), ref.clone(), ok
+    s1, s2, seen = state
+    fresh = ok & ~seen                                                              # (B, 1) starts now
+    n1 = torch.where(ok, s1 + a * (ref - s1), s1)
+    n2 = torch.where(ok, s2 + a * (n1 - s2), s2)
+    return torch.where(fresh, ref, n1), torch.where(fresh, ref, n2), seen | ok
 
 
 def step_weight(k: int, n_steps: int, lin_speed: float, ang_speed: float, cfg: DAIMConfig) -> float:

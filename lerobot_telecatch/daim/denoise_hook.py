@@ -40,8 +40,8 @@ from ..core.keys import ACTION as ACTION_KEY
 from ..core.keys import OBJECT_DYNAMICS_KEY, OBJECT_RELATIVE_KEY, TELEOP_ACTION_KEY, TELEOP_VALID_KEY
 from .action_normalizer import (AffineActionNormalizer, action_normalizer_from_processor,  # noqa: F401
                                 action_normalizer_from_stats)  # (re-exported: the hook's public names)
-from .schedule import (DAIMConfig, anchored_tick, authority_step, dynamics_gains, guarded_alpha, handover_gains, handover_weights,
-                       is_secure, lowpass_coefficient, mix, mixer_weights, steady_step)
+from .earned_authority import EarnedAuthority
+from .schedule import DAIMConfig, dynamics_gains, guarded_alpha, handover_gains, handover_weights, mix, mixer_weights
 
 _log = logging.getLogger(__name__)
 
@@ -197,9 +197,7 @@ class DAIMHandle:
         policy.predict_action_chunk = self.predict_action_chunk
         policy.select_action = self.select_action
         policy.reset = self.reset
-        self.authority: list[float] | None = None  # guarded / steady: B, the operator's earned weight (None: all 0)
-        self.steadied: tuple[Tensor, Tensor, Tensor] | None = None  # steady: the reference filter's state (steady_step)
-        self.anchors: list[float | None] | None = None  # anchored: B, each grasp's anchor distance (m; anchored_tick)
+        self.earned_state = EarnedAuthority()  # guarded / steady / anchored: what a control tick advances
         self.last_valid: list[bool] | None = None   # B, of the last chunk
         self.last_a_max: list[float] | None = None  # B, of the last chunk
         self.n_chunks = 0
@@ -246,8 +244,8 @@ class DAIMHandle:
                 self._warned_missing = True
             return None
         ref, valid = _reference(batch)                       # (B, A), B
-        if self.cfg.mixer == "steady" and self.steadied is not None and self.steadied[1].shape == ref.shape:
-            ref = torch.where(torch.tensor(valid, device=ref.device)[:, None], self.steadied[1].to(ref), ref)
+        if self.cfg.mixer == "steady":
+            ref = self.earned_state.steadied_reference(ref, valid)
         x_ref = self.action_normalizer(ref)[:, None, :]       # (B, 1, A)
         if OBJECT_DYNAMICS_KEY in batch:
             rows = _rows(batch[OBJECT_DYNAMICS_KEY], len(valid))  # B x 6: v (m/s), w (rad/s); NaN = unknown
@@ -267,7 +265,7 @@ class DAIMHandle:
             arm_hand = [handover_gains(d, r, self.cfg) for d, r in zip(rows, relative)]
             ctx.a_arm, ctx.a_max = [g[0] for g in arm_hand], [g[1] for g in arm_hand]
         elif self.cfg.mixer in EARNED_AUTHORITY_MIXERS:
-            ctx.a_max = [guarded_alpha(a, w) for a, w in zip(ctx.a_max, self.earned(len(valid)))]
+            ctx.a_max = [guarded_alpha(a, w) for a, w in zip(ctx.a_max, self.earned_state.earned(len(valid)))]
         return ctx
 
     @torch.no_grad()
@@ -289,60 +287,36 @@ class DAIMHandle:
         return self._orig_select(batch, noise=noise, **kwargs)
 
     def control_tick(self, batch: dict) -> list[bool] | None:
-        """What ``guarded`` / ``steady`` advance once a control tick (``select_action`` calls it): the earned
-        weight and ``steady``'s reference filter. Returns the batch's reference validity when it was computed
-        (None otherwise), so the caller need not compute it again."""
-        if self.cfg.mixer not in EARNED_AUTHORITY_MIXERS:
+        """What ``guarded`` / ``steady`` / ``anchored`` advance once a control tick (``select_action`` calls it:
+        ``EarnedAuthority.tick``). Returns the batch's reference validity when it was computed (None otherwise),
+        so the caller need not compute it again."""
+        if self.cfg.mixer not in EARNED_AUTHORITY_MIXERS or TELEOP_ACTION_KEY not in batch:
             return None
-        valid = _batch_validity(batch)
-        self.update_authority(batch, valid)
-        if self.cfg.mixer == "steady":
-            self.update_steadied(batch)
+        if OBJECT_RELATIVE_KEY not in batch:
+            raise KeyError(f"the {self.cfg.mixer!r} mixer needs the object's motion relative to the palm under "
+                           f"{OBJECT_RELATIVE_KEY!r} (operator_env.OperatorWrapper adds it)")
+        ref, valid = _reference(batch)
+        self.earned_state.tick(self.cfg, ref, valid, _relative_rows(batch, len(valid)))
         return valid
 
     def reset(self, *args, **kwargs):
         """``policy.reset()``: a new episode, so the operator's earned weight starts again at 0 (and ``steady``'s
-        filter at the next reference)."""
-        self.authority = None
-        self.steadied = None
-        self.anchors = None
+        filter at the next reference, ``anchored``'s anchor at the next secure grasp)."""
+        self.earned_state.reset()
         return self._orig_reset(*args, **kwargs)
 
-    def earned(self, n_elements: int) -> list[float]:
-        """``guarded`` / ``steady``: the B earned weights (0 for each element of a new episode or a new batch size)."""
-        if self.authority is None or len(self.authority) != n_elements:
-            return [0.0] * n_elements
-        return self.authority
+    @property
+    def authority(self) -> list[float] | None:
+        """B: the operator's earned weights (None before the first tick of an episode)."""
+        return self.earned_state.weights
 
-    def update_authority(self, batch: dict, valid: list[bool] | None = None) -> list[float] | None:
-        """``guarded`` / ``steady``: one control tick of each element's earned weight (``authority_step``): secure =
-        a usable reference and the object secure in the hand (``is_secure`` on ``object_relative``).
-        ``valid``: the batch's reference validity when the caller has it already (``_batch_validity``)."""
-        if TELEOP_ACTION_KEY not in batch:
-            return self.authority
-        if OBJECT_RELATIVE_KEY not in batch:
-            raise KeyError(f"the {self.cfg.mixer!r} mixer needs the object's motion relative to the palm under "
-                           f"{OBJECT_RELATIVE_KEY!r} (operator_env.OperatorWrapper adds it)")
-        valid = _reference(batch)[1] if valid is None else valid
-        relative = _relative_rows(batch, len(valid))
-        if self.cfg.mixer == "anchored":
-            anchors = self.anchors if self.anchors is not None and len(self.anchors) == len(valid) else [None] * len(valid)
-            ticks = [anchored_tick(w, a, r, self.cfg, v) for w, a, r, v in zip(self.earned(len(valid)), anchors, relative, valid)]
-            self.authority, self.anchors = [t[0] for t in ticks], [t[1] for t in ticks]
-            return self.authority
-        self.authority = [authority_step(w, v and is_secure(r, self.cfg), self.cfg)
-                          for w, v, r in zip(self.earned(len(valid)), valid, relative)]
-        return self.authority
+    @property
+    def anchors(self) -> list[float | None] | None:
+        return self.earned_state.anchors
 
-    def update_steadied(self, batch: dict) -> Tensor | None:
-        """``steady``: one control tick of the reference filter (``steady_step`` at ``steady_cutoff_hz``);
-        returns the steadied (B, A) reference in the env's action space (None without a reference)."""
-        if TELEOP_ACTION_KEY not in batch:
-            return None
-        ref, valid = _reference(batch)
-        a = lowpass_coefficient(self.cfg.steady_cutoff_hz, self.cfg.control_hz)
-        self.steadied = steady_step(self.steadied, ref, valid, a)
-        return self.steadied[1]
+    @property
+    def steadied(self) -> tuple[Tensor, Tensor, Tensor] | None:
+        return self.earned_state.steadied
 
     def _flush_on_validity_change(self, batch: dict, valid: list[bool] | None = None) -> None:
         """A reference that appears or vanishes invalidates the queued chunk (fallback within one tick).

@@ -1,0 +1,28 @@
+"""Collate session 12's eval-teleop runs (issue 15 with the default policies and the `anchored` mixer) with
+session 9's tables code: per-profile tables, the target checks, paired tests and the Pareto picture.
+
+    python results/session12_agency/collate.py results/session12_agency/evals results/session12_agency
+    # reads <evals>/<run>_<part>/ (`expert_headline`, `expert_ours`, ...; `novice_headline` is session 11's
+    # committed run, copied); writes <out>/tables.md, <out>/summary.json and <out>/pareto_all.png
+"""
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+SESSION9 = Path(__file__).resolve().parents[1] / "session9_agency" / "collate.py"
+_spec = importlib.util.spec_from_file_location("session9_collate", SESSION9)
+collate = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(collate)
+
+CHOSEN = "anchored:authority_rise_s=0.25,slip_margin_m=0.02"   # PROTOCOL.md, addition 21:17
+P = collate.POLICY
+collate.OURS.clear()
+collate.OURS.update({"anchored (chosen)": f"{CHOSEN}:{P}", "guarded": f"guarded:{P}", "daim beta_v=1": f"daim:{P}:beta_v=1"})
+collate.ROWS[:] = [r for r in collate.ROWS if r[0] not in (f"handover:{P}",)] + [
+    (f"{CHOSEN}:{P}", "`anchored` rise 0.25 s, margin 2 cm (ours, chosen on the dev set)"),
+    (f"anchored:{P}", "`anchored` defaults (secondary)")]
+
+if __name__ == "__main__":
+    collate.main(sys.argv[1], sys.argv[2])

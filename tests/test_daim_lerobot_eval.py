@@ -184,13 +184,14 @@ def test_tele_pure_and_tele_catch_through_lerobot_eval(saved_dp_u3r, tmp_path):
 
 
 def test_hold_mixers_and_intent_through_lerobot_eval(saved_dp_u3r, tmp_path):
-    """``--policy.daim.mixer=handover`` / ``guarded`` need ``observation.object_relative`` in the batch (the
+    """``--policy.daim.mixer=handover`` / ``guarded`` / ``anchored`` need ``observation.object_relative`` in the batch (the
     hook raises without it) and ``--env.intent=lift`` reaches the operator: the runs complete, and in flight
     (a random policy never holds the object) the executed actions are DAIM's."""
     args = ["--policy.n_action_steps=1", "--env.intent=lift"]
     _, daim = _lerobot_eval(saved_dp_u3r, tmp_path / "daim", ["--policy.daim.mixer=daim", *args])
-    for mixer in ("handover", "guarded"):
-        _, rows = _lerobot_eval(saved_dp_u3r, tmp_path / mixer, [f"--policy.daim.mixer={mixer}", *args])
+    chosen = ["--policy.daim.authority_rise_s=0.25", "--policy.daim.slip_margin_m=0.02"]  # session 12's constants
+    for mixer, flags in (("handover", []), ("guarded", []), ("anchored", chosen)):
+        _, rows = _lerobot_eval(saved_dp_u3r, tmp_path / mixer, [f"--policy.daim.mixer={mixer}", *flags, *args])
         assert [r["seed"] for r in rows if r["step"] == 0] == [SEED, SEED + 1]
         n = min(len(rows), len(daim), 5)  # the first steps: the object is still flying towards the hand
         np.testing.assert_array_equal(_stack(rows[:n], "executed"), _stack(daim[:n], "executed"))

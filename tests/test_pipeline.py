@@ -26,7 +26,10 @@ def test_paper_preset_parses_and_overrides_apply():
     cfg = draccus.parse(PipelineConfig, args=expand_preset("pipeline", ["--preset=paper", "--train.steps=7"]))
     assert cfg.preset == "paper" and cfg.hands == ["shadow", "linker16"] and cfg.train.steps == 7
     assert cfg.collect.episodes_per_object == 6000 and cfg.evaluate.beta_v_sweep == [1, 10, 20]
-    assert {"daim", "handover", "guarded"} <= set(cfg.evaluate.mixers)  # the paper's mixer and both of ours
+    assert {"daim", "handover", "guarded"} <= set(cfg.evaluate.mixers)  # the paper's mixer and ours
+    from lerobot_telecatch.core.daim_config import parse_mixer_spec
+    chosen = parse_mixer_spec(next(m for m in cfg.evaluate.mixers if m.startswith("anchored")))  # session 12's
+    assert (chosen.mixer, chosen.authority_rise_s, chosen.slip_margin_m) == ("anchored", 0.25, 0.02)
     with pytest.raises(SystemExit, match="unknown --preset='nope'.*demo.*paper"):
         expand_preset("pipeline", ["--preset=nope"])
 

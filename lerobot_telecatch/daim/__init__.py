@@ -3,7 +3,8 @@
 - ``schedule``: alpha(k), alpha_max, u and every mixer's weights (the pure functions the hook runs),
   including ``handover`` (ours: DAIM in flight, the operator's arm once the object is secure) and ``guarded``
   (ours: DAIM in flight, a weight the operator earns while the grasp is secure and loses when it slips) and
-  ``steady`` (ours: ``guarded`` on a reference with its tremor filtered out);
+  ``steady`` / ``anchored`` (ours, session 12: ``guarded`` on a tremor-filtered reference / with a slip
+  test that holds the object to where the grasp held it); ``earned_authority``: their per-tick state;
   ``DAIMConfig`` (``core.daim_config``: the paper's defaults);
 - ``denoise_hook``: ``attach_daim(policy, DAIMConfig(mixer=...))`` puts a mixer inside any LeRobot
   diffusion-family policy's denoising loop (``diffusion``, ``dp3``, ``dp_u3r``);

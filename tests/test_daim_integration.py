@@ -271,11 +271,13 @@ def test_eval_episode_is_reproducible_whatever_ran_before(tiny_checkpoint):
     assert np.array_equal(env.unwrapped.data.qpos, hand_after_first)
 
 
-# Recorded from e2bea52, before eval-teleop and the live loop shared ``core.episode`` and ``policies.runtime``
-# (issue 12, helper H3: /tmp/h3_ref/digests.py gives the same values on the old and the merged code):
-# (success, dropped, mean alpha, "steps:digest" of tests/trajectory_digest.StepDigest).
-DAIM_EPISODE_SEED_5 = {0: (False, False, 0.000516759, "12:f2a4b968def533f6"),
-                       1: (False, False, 0.000516759, "12:3da14993da640d93")}
+# (success, dropped, mean alpha, "steps:digest" of tests/trajectory_digest.StepDigest at 4 decimals). First
+# recorded from e2bea52 at 6 decimals (issue 12, helper H3: the same on the old and the merged code); on a fresh
+# install (2026-12-24: torch 2.11.0, numpy 2.2.6, mujoco 4.1.0, lerobot 0.6.1; some unpinned transitive package
+# must differ) the 6-decimal digests moved while outcome and mean alpha did
+# not, and session 11's code (139ffa3) gave the same new values as this code: re-recorded at 4 decimals then.
+DAIM_EPISODE_SEED_5 = {0: (False, False, 0.000516759, "12:752a7d339f98fd63"),
+                       1: (False, False, 0.000516759, "12:d3e9dd223c90cd2f")}
 # (ticks, sha256[:16] of the frames.jsonl actions rounded to 4 decimals) of `telecatch teleop`, seed 5
 LIVE_ACTIONS_SEED_5 = {"pure": (12, "c42ce2008aa06474"), "sync": (12, "96cff20c891dc784")}
 
@@ -292,7 +294,7 @@ def test_policy_daim_episode_equals_the_recorded_one(tiny_checkpoint, delay_tick
     lp = load_policy(tiny_checkpoint, n_action_steps=1 + delay_ticks)
     attach_daim(lp.policy, DAIMConfig(mixer="daim"), preprocessor=lp.preprocessor)
     env = make_env(EvalTeleopConfig(operator="expert", episode_length=12), "ball", drives=False, point_cloud=False)
-    steps = StepDigest(env)
+    steps = StepDigest(env, decimals=4)
     out = run_episode(env, 5, lp, delay_ticks=delay_ticks)
     steps.remove()
     env.close()

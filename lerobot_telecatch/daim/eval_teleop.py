@@ -31,7 +31,8 @@ from ..core import episode
 from ..core.daim_config import DAIMConfig, parse_mixer_spec
 from ..core.keys import AGENT_POS, TELEOP_ACTION, TELEOP_VALID
 from ..core.versions import stack_versions
-from ..policies.runtime import LoadedPolicy, LookaheadPlan, load_policy, plan_ahead, policy_step, start_episode
+from ..policies.runtime import (LoadedPolicy, LookaheadPlan, load_policy, plan_ahead, policy_step, set_torch_threads,
+                                start_episode)
 from .agency import episode_agency, summarise
 from .intent import get_intent, intent_error
 
@@ -71,6 +72,9 @@ class EvalTeleopConfig:
     # observation drives tick t + 1 (re-planning every tick). 0 = plan and act on the same observation.
     policy_delay_ticks: int = 0
     device: str = "cpu"
+    # torch intra-op threads (None: torch's default, one per core). 1 because runs go side by side: two
+    # eval-teleop processes at the default on 2 cores ran ~50x slower (~140 s per episode, measured).
+    torch_threads: int | None = 1
     out: str = "outputs/eval_teleop"
     plot: bool = True
     progress: bool = True
@@ -260,6 +264,7 @@ def evaluate(cfg: EvalTeleopConfig) -> dict:
         check_object_state(cfg.object_state, "object_state")
     if cfg.policy_delay_ticks not in (0, 1):
         raise ValueError(f"policy_delay_ticks must be 0 or 1, got {cfg.policy_delay_ticks!r}")
+    set_torch_threads(cfg.torch_threads, field="torch_threads")
     n_action_steps = 2 if cfg.policy_delay_ticks else cfg.n_action_steps  # the delayed schedule re-plans every tick
     loaded = {n: load_policy(p, cfg.device, n_action_steps, name=n, field=f"policies.{n}")
               for n, p in cfg.policies.items()}

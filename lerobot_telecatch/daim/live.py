@@ -129,12 +129,10 @@ class _InProcessController:
     """Plan and act on the same observation, in this process (``async_inference=False``)."""
 
     def __init__(self, cfg: TeleopConfig):
-        import torch
-
-        from ..policies.runtime import load_policy
+        from ..policies.runtime import load_policy, set_torch_threads
         from .denoise_hook import attach_daim
 
-        torch.set_num_threads(cfg.torch_threads)
+        set_torch_threads(cfg.torch_threads)
         self.lp = load_policy(cfg.policy_path, n_action_steps=cfg.n_action_steps)
         self.handle = attach_daim(self.lp.policy, _daim_config(cfg), preprocessor=self.lp.preprocessor)
         self.needs_point_cloud = self.lp.needs_point_cloud

@@ -55,6 +55,17 @@ def register_policy_types() -> None:
         importlib.import_module(name)
 
 
+def set_torch_threads(n: int | None, field: str = "torch_threads") -> None:
+    """Pin torch's intra-op thread count; None leaves torch's default (one thread per core)."""
+    import torch
+
+    if n is None:
+        return
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"{field} must be a positive integer or null, got {n!r}")
+    torch.set_num_threads(n)
+
+
 def load_policy(path: str | Path, device: str = "cpu", n_action_steps: int | None = None,
                 name: str = "policy", field: str = "policy_path") -> LoadedPolicy:
     """A saved LeRobot policy (``.../pretrained_model``: diffusion, dp3 or dp_u3r; or the name of a shipped

@@ -244,3 +244,21 @@ def test_estimated_dynamics_keep_the_policy_alone_until_known(policy, mixer):
     policy.predict_action_chunk(batch_of(second), noise=_noise(1))
     assert handle.last_a_max[0] > 0.0 and math.isfinite(handle.last_a_max[0])  # known: Eq. 13 applies again
     _plain(policy, unknown)
+
+
+@pytest.mark.parametrize("clip", [None, 1.0, 0.5])
+def test_reference_clip_bounds_what_the_mixer_pulls_toward(policy, clip):
+    """``teleop`` (alpha = 1 every step) returns the normalised reference: clamped to [-clip, clip] when set."""
+    ref = torch.tensor([[0.2, -0.9] + [0.5] * (A - 2), [0.9, -0.1] + [-0.6] * (A - 2)])  # (B, A), env space
+    scale = lambda x: 3.0 * x    # an action normaliser that maps the reference out of [-1, 1]
+    attach_daim(policy, DAIMConfig(mixer="teleop", reference_clip=clip), action_normalizer=scale)
+    out = policy.predict_action_chunk(_batch(ref=ref), noise=_noise())   # (B, H, A)
+    expected = (3.0 * ref) if clip is None else (3.0 * ref).clamp(-clip, clip)
+    assert torch.allclose(out, expected[:, None, :].expand_as(out))
+    _plain(policy, _batch())
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0])
+def test_reference_clip_must_be_positive(bad):
+    with pytest.raises(ValueError, match="reference_clip"):
+        DAIMConfig(reference_clip=bad)

@@ -274,8 +274,8 @@ def test_eval_episode_is_reproducible_whatever_ran_before(tiny_checkpoint):
 # (success, dropped, mean alpha, "steps:digest" of tests/trajectory_digest.StepDigest at 4 decimals). First
 # recorded from e2bea52 at 6 decimals (issue 12, helper H3: the same on the old and the merged code); on a fresh
 # install (2026-12-24: torch 2.11.0, numpy 2.2.6, mujoco 4.1.0, lerobot 0.6.1; some unpinned transitive package
-# must differ) the 6-decimal digests moved while outcome and mean alpha did
-# not, and session 11's code (139ffa3) gave the same new values as this code: re-recorded at 4 decimals then.
+# must differ) the 6-decimal digests moved while outcome and mean alpha did not, and session 11's code (139ffa3)
+# gave the same new values as this code: re-recorded at 4 decimals then.
 DAIM_EPISODE_SEED_5 = {0: (False, False, 0.000516759, "12:752a7d339f98fd63"),
                        1: (False, False, 0.000516759, "12:d3e9dd223c90cd2f")}
 # (ticks, sha256[:16] of the frames.jsonl actions rounded to 4 decimals) of `telecatch teleop`, seed 5

@@ -43,6 +43,11 @@ class DAIMConfig:
       ``anchored`` (ours, session 12): ``guarded`` whose grasp must also stay where it held the object: the
       closest object-palm distance since the operator's weight was last 0 is the grasp's anchor, and an object
       more than ``slip_margin_m`` farther than it is slipping (not secure), however slowly it drifts.
+
+    reference_clip (any mixer; None = the paper, unclipped): the reference, once mapped into the policy's
+    normalised action space, is clamped to [-reference_clip, reference_clip] before it is mixed. With MIN_MAX
+    action normalisation 1 is the range of the policy's training actions: an operator whose actions leave it
+    (the Gaussian experts' against the bounded experts' data) cannot pull the denoiser outside what it learnt.
     """
 
     mixer: str = "daim"
@@ -67,6 +72,7 @@ class DAIMConfig:
                                      # the filter's clock
     steady_cutoff_hz: float = 2.0    # steady: the reference filter's per-stage cutoff (Hz)
     slip_margin_m: float = 0.01      # anchored: how much farther than its anchor the object may drift (m)
+    reference_clip: float | None = None  # every mixer: clamp the normalised reference to [-c, c]; None = unclipped
 
     def __post_init__(self) -> None:
         if self.mixer not in MIXERS:
@@ -85,6 +91,8 @@ class DAIMConfig:
                 raise ValueError(f"{name}={getattr(self, name)}; expected a duration >= 0 (s)")
         if not self.slip_margin_m >= 0:
             raise ValueError(f"slip_margin_m={self.slip_margin_m}; expected a distance >= 0 (m)")
+        if self.reference_clip is not None and not self.reference_clip > 0:
+            raise ValueError(f"reference_clip={self.reference_clip}; expected a bound > 0 (normalised units) or None")
         if not self.control_hz > 0:
             raise ValueError(f"control_hz={self.control_hz}; expected a rate > 0 (Hz)")
         if not 0 < self.steady_cutoff_hz < self.control_hz / 2:

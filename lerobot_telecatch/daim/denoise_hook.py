@@ -247,6 +247,8 @@ class DAIMHandle:
         if self.cfg.mixer == "steady":
             ref = self.earned_state.steadied_reference(ref, valid)
         x_ref = self.action_normalizer(ref)[:, None, :]       # (B, 1, A)
+        if self.cfg.reference_clip is not None:
+            x_ref = x_ref.clamp(-self.cfg.reference_clip, self.cfg.reference_clip)
         if OBJECT_DYNAMICS_KEY in batch:
             rows = _rows(batch[OBJECT_DYNAMICS_KEY], len(valid))  # B x 6: v (m/s), w (rad/s); NaN = unknown
         elif self.cfg.mixer in ("daim", "switch", "handover", *EARNED_AUTHORITY_MIXERS):

@@ -21,12 +21,12 @@ import json
 import logging
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from ..core.daim_config import DAIMConfig
+from ..core.daim_config import DAIMConfig, parse_mixer_spec
 from ..core.episode import run_episode
 from ..core.keys import TELEOP_ACTION, TELEOP_VALID
 from ..policies.runtime import policy_step, start_episode
@@ -43,8 +43,8 @@ class TeleopConfig:
     operator: str = "udp"            # udp[:PORT], replay:PATH, or a synthetic profile (novice/expert/ideal)
     operator_seed: int = 0
     policy_path: str | None = None   # a LeRobot diffusion-family checkpoint; None = teleoperation only
-    mixer: str = "daim"
-    beta_v: float = 10.0
+    mixer: str = "daim"              # a mixer spec, as eval-teleop's: "anchored:authority_rise_s=0.25,slip_margin_m=0.02"
+    beta_v: float = 10.0             # (a spec naming beta_v / beta_w wins over these two)
     beta_w: float = 0.1
     n_action_steps: int | None = None  # synchronous mode only: actions per chunk (None = the checkpoint's)
     async_inference: bool = True     # the policy in a second process, one tick ahead (re-plans every tick)
@@ -246,7 +246,10 @@ def _late_plan_ticks(controller) -> int:
 
 
 def _daim_config(cfg: TeleopConfig) -> DAIMConfig:
-    return DAIMConfig(mixer=cfg.mixer, beta_v=cfg.beta_v, beta_w=cfg.beta_w)
+    """The mixer spec ``cfg.mixer`` with ``cfg.beta_v`` / ``cfg.beta_w`` for the fields the spec leaves unset."""
+    named = {item.partition("=")[0] for item in cfg.mixer.partition(":")[2].split(",") if item}
+    spec = parse_mixer_spec(cfg.mixer)
+    return replace(spec, **{k: getattr(cfg, k) for k in ("beta_v", "beta_w") if k not in named})
 
 
 class LiveTicks:

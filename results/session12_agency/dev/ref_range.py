@@ -3,7 +3,10 @@ per action dimension the fraction of steps outside the policy's [-1, 1] training
 A diagnostic for the linker16 rows, run after the headline rows (it changes nothing in them).
 
     OMP_NUM_THREADS=1 python results/session12_agency/dev/ref_range.py > results/session12_agency/dev/ref_range.txt
+    # other operators (names or profile JSON paths) as arguments, e.g. dev/profiles/expert_beta_skill.json
 """
+import sys
+
 import numpy as np
 
 from lerobot_telecatch.daim import eval_teleop as et
@@ -13,7 +16,7 @@ CASES = [("shadow", "dp_u3r_shadow_beta"), ("linker16", "dp_u3r_linker16_beta")]
 for hand, policy in CASES:
     lp = load_policy(policy, name="DP-U3R")
     _, normalize = et.agency_space({"DP-U3R": lp})
-    for operator in ("expert", "novice"):
+    for operator in sys.argv[1:] or ("expert", "novice"):
         cfg = et.EvalTeleopConfig(hand=hand, operator=operator, intent="lift", seed=500, trials=2)
         refs, execs = [], []
         for oi, obj in enumerate(et.resolve_objects(["train"])):

@@ -103,14 +103,15 @@ class DAIMConfig:
             raise ValueError(f"switch_step_fraction={self.switch_step_fraction}; expected a fraction in [0, 1]")
 
 
-def parse_mixer_spec(spec: str) -> DAIMConfig:
+def parse_mixer_spec(spec: str, **defaults) -> DAIMConfig:
     """``"handover"`` or ``"handover:hold_hand_alpha=0,hold_arm_alpha=0.9"``: a mixer with field overrides (each
-    converted to the field's type; ``none`` for an optional one), one clear error for an unknown field."""
+    converted to the field's type; ``none`` for an optional one), one clear error for an unknown field.
+    ``defaults``: DAIMConfig fields for what the spec leaves unset (the spec's own values win)."""
     from dataclasses import fields
 
     mixer, _, rest = spec.partition(":")
     known = {f.name: f for f in fields(DAIMConfig)}
-    kwargs: dict = {"mixer": mixer}
+    kwargs: dict = {**defaults, "mixer": mixer}
     for item in filter(None, rest.split(",")):
         name, eq, value = item.partition("=")
         if not eq or name not in known or name == "mixer":

@@ -264,7 +264,7 @@ def evaluate(cfg: EvalTeleopConfig) -> dict:
         check_object_state(cfg.object_state, "object_state")
     if cfg.policy_delay_ticks not in (0, 1):
         raise ValueError(f"policy_delay_ticks must be 0 or 1, got {cfg.policy_delay_ticks!r}")
-    set_torch_threads(cfg.torch_threads, field="torch_threads")
+    set_torch_threads(cfg.torch_threads)
     n_action_steps = 2 if cfg.policy_delay_ticks else cfg.n_action_steps  # the delayed schedule re-plans every tick
     loaded = {n: load_policy(p, cfg.device, n_action_steps, name=n, field=f"policies.{n}")
               for n, p in cfg.policies.items()}

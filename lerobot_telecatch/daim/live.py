@@ -21,7 +21,7 @@ import json
 import logging
 import os
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -247,9 +247,7 @@ def _late_plan_ticks(controller) -> int:
 
 def _daim_config(cfg: TeleopConfig) -> DAIMConfig:
     """The mixer spec ``cfg.mixer`` with ``cfg.beta_v`` / ``cfg.beta_w`` for the fields the spec leaves unset."""
-    named = {item.partition("=")[0] for item in cfg.mixer.partition(":")[2].split(",") if item}
-    spec = parse_mixer_spec(cfg.mixer)
-    return replace(spec, **{k: getattr(cfg, k) for k in ("beta_v", "beta_w") if k not in named})
+    return parse_mixer_spec(cfg.mixer, beta_v=cfg.beta_v, beta_w=cfg.beta_w)
 
 
 class LiveTicks:

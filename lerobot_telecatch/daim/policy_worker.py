@@ -67,10 +67,9 @@ def real_time_section(cores: set[int] | None = None):
 def _serve(conn, policy_path: str, daim_fields: dict, device: str, torch_threads: int,
            cores: set[int] | None, n_ahead: int) -> None:
     try:
-        import torch
+        from ..policies.runtime import load_policy, plan_ahead, set_torch_threads, start_episode
 
-        torch.set_num_threads(torch_threads)
-        from ..policies.runtime import load_policy, plan_ahead, start_episode
+        set_torch_threads(torch_threads)
         from .denoise_hook import attach_daim
 
         lp = load_policy(policy_path, device, n_action_steps=n_ahead)

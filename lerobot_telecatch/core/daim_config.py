@@ -10,7 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-MIXERS = ("none", "teleop", "daim", "switch", "forward_diffuse", "handover", "guarded", "steady", "anchored")
+MIXERS = ("none", "teleop", "daim", "switch", "forward_diffuse", "handover", "guarded", "steady", "anchored",
+          "adaptive")
 EARNED_AUTHORITY_MIXERS = ("guarded", "steady", "anchored")  # the mixers whose operator weight is earned tick by tick
 
 
@@ -42,7 +43,16 @@ class DAIMConfig:
       a 10 Hz tremor keeps ~4% of its amplitude at 2 Hz, a deliberate 0.5 Hz motion ~94%;
       ``anchored`` (ours, session 12): ``guarded`` whose grasp must also stay where it held the object: the
       closest object-palm distance since the operator's weight was last 0 is the grasp's anchor, and an object
-      more than ``slip_margin_m`` farther than it is slipping (not secure), however slowly it drifts.
+      more than ``slip_margin_m`` farther than it is slipping (not secure), however slowly it drifts;
+      ``adaptive`` (ours, session 15): learns over the episodes of a session how much say *this* operator
+      earns. Each episode runs one of ``arms`` (mixer specs separated by ``|``, each spec's own overrides by
+      ``;``, listed from the least to the most say: by default the policy alone, the paper's DAIM and DAIM
+      with beta_v = 1), drawn by Thompson sampling that prefers say: one draw from each arm's Beta(1 + catches,
+      1 + drops) posterior (``arm_seed``'s random stream), and the arm with the most say whose draw is within
+      ``say_margin`` of the best draw runs (0: plain Thompson sampling, the catch rate alone). The episode's
+      outcome, judged by the hook itself (the object ``is_secure`` at the last control tick it saw), updates
+      the arm's posterior at the next ``policy.reset()``. The state lasts for the handle's life (a session),
+      not an episode; setting a new config starts it again.
 
     reference_clip (any mixer; None = the paper, unclipped): the reference, once mapped into the policy's
     normalised action space, is clamped to [-reference_clip, reference_clip] before it is mixed. With MIN_MAX
@@ -73,6 +83,9 @@ class DAIMConfig:
     steady_cutoff_hz: float = 2.0    # steady: the reference filter's per-stage cutoff (Hz)
     slip_margin_m: float = 0.01      # anchored: how much farther than its anchor the object may drift (m)
     reference_clip: float | None = None  # every mixer: clamp the normalised reference to [-c, c]; None = unclipped
+    arms: str = "none|daim|daim:beta_v=1"  # adaptive: the mixer specs it chooses among, "|"-separated, ";" inside one
+    arm_seed: int = 0                # adaptive: the seed of its Thompson-sampling stream
+    say_margin: float = 0.02         # adaptive: catch rate an arm with more say may give up against the best draw
 
     def __post_init__(self) -> None:
         if self.mixer not in MIXERS:
@@ -101,6 +114,32 @@ class DAIMConfig:
             raise ValueError(f"arm_dims={self.arm_dims}; expected a count >= 0")
         if not 0.0 <= self.switch_step_fraction <= 1.0:
             raise ValueError(f"switch_step_fraction={self.switch_step_fraction}; expected a fraction in [0, 1]")
+        if not 0.0 <= self.say_margin < 1.0:
+            raise ValueError(f"say_margin={self.say_margin}; expected a catch-rate margin in [0, 1)")
+        if self.mixer == "adaptive":
+            arm_configs(self)  # one clear error for a bad arm list, at construction
+
+
+def arm_configs(cfg: DAIMConfig) -> list[DAIMConfig]:
+    """``adaptive``'s arms: each "|"-separated spec of ``cfg.arms`` as a DAIMConfig (its overrides written with
+    ";" instead of ","), every field it leaves unset taken from ``cfg``. An empty list, an unknown field or a
+    nested ``adaptive`` is one ValueError naming ``arms``."""
+    from dataclasses import asdict
+
+    specs = [spec.strip() for spec in cfg.arms.split("|")]
+    if len(specs) < 2 or not all(specs):
+        raise ValueError(f"arms={cfg.arms!r}; expected at least two mixer specs separated by '|', e.g. "
+                         "'none|daim|daim:beta_v=1'")
+    inherited = {k: v for k, v in asdict(cfg).items() if k not in ("mixer", "arms")}  # (arm_seed, say_margin: unused)
+    out = []
+    for spec in specs:
+        if spec.partition(":")[0] == "adaptive":
+            raise ValueError(f"arms={cfg.arms!r}: an arm cannot itself be 'adaptive'")
+        try:
+            out.append(parse_mixer_spec(spec.replace(";", ","), **inherited))
+        except ValueError as err:
+            raise ValueError(f"arms={cfg.arms!r}: arm {spec!r}: {err}") from None
+    return out
 
 
 def parse_mixer_spec(spec: str, **defaults) -> DAIMConfig:
@@ -117,7 +156,8 @@ def parse_mixer_spec(spec: str, **defaults) -> DAIMConfig:
         if not eq or name not in known or name == "mixer":
             raise ValueError(f"mixer spec {spec!r}: {item!r} is not <field>=<value> of a DAIMConfig field "
                              f"(known: {sorted(set(known) - {'mixer'})})")
-        kwargs[name] = None if value.lower() == "none" else type(getattr(DAIMConfig(), name) or 0.0)(value)
+        default = getattr(DAIMConfig(), name)
+        kwargs[name] = None if value.lower() == "none" else (float if default is None else type(default))(value)
     return DAIMConfig(**kwargs)
 
 

@@ -65,6 +65,9 @@ def summarise(episodes: list[dict]) -> dict:
     if any("intent_error" in e for e in episodes):
         mean, n = mean_finite(e.get("intent_error") for e in episodes if e.get("success"))
         out["intent_error"] = {"mean": mean, "n": n}
+    if any("arm" in e for e in episodes):  # the adaptive mixer: how often it ran each arm
+        arms = [e["arm"] for e in episodes if "arm" in e]
+        out["arms"] = {arm: arms.count(arm) for arm in dict.fromkeys(arms)}
     return out
 
 

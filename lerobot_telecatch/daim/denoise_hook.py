@@ -28,7 +28,6 @@ from the policy's preprocessor stats with ``action_normalizer_from_processor``).
 from __future__ import annotations
 
 import logging
-import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -37,10 +36,13 @@ from torch import Tensor
 
 from ..core.daim_config import EARNED_AUTHORITY_MIXERS, register_denoise_hook
 from ..core.keys import ACTION as ACTION_KEY
-from ..core.keys import OBJECT_DYNAMICS_KEY, OBJECT_RELATIVE_KEY, TELEOP_ACTION_KEY, TELEOP_VALID_KEY
+from ..core.keys import (OBJECT_DYNAMICS_KEY, OBJECT_RELATIVE_KEY, TELEOP_ACTION_KEY,  # noqa: F401  (re-exported:
+                         TELEOP_VALID_KEY)  # the batch keys the hook reads)
 from .action_normalizer import (AffineActionNormalizer, action_normalizer_from_processor,  # noqa: F401
                                 action_normalizer_from_stats)  # (re-exported: the hook's public names)
+from .adaptive_arms import AdaptiveArms
 from .earned_authority import EarnedAuthority
+from .hook_batch import batch_size, batch_validity, reference, relative_rows, rows
 from .schedule import DAIMConfig, dynamics_gains, guarded_alpha, handover_gains, handover_weights, mix, mixer_weights
 
 _log = logging.getLogger(__name__)
@@ -192,7 +194,8 @@ class DAIMHandle:
         self._orig_reset = policy.reset
         inner = self.model.noise_scheduler
         self.scheduler = inner if isinstance(inner, MixingScheduler) else MixingScheduler(inner, cfg)
-        self.scheduler.cfg = cfg
+        self.adaptive: AdaptiveArms | None = None  # adaptive: the session's arms (the arm's config runs)
+        self.cfg = cfg
         self.model.noise_scheduler = self.scheduler
         policy.predict_action_chunk = self.predict_action_chunk
         policy.select_action = self.select_action
@@ -206,11 +209,14 @@ class DAIMHandle:
 
     @property
     def cfg(self) -> DAIMConfig:
+        """The config that runs: the one set, or for ``adaptive`` the running episode's arm."""
         return self.scheduler.cfg
 
     @cfg.setter
     def cfg(self, value: DAIMConfig) -> None:
-        self.scheduler.cfg = value
+        """A new config; ``adaptive`` starts a new session (priors, first arm) from it."""
+        self.adaptive = AdaptiveArms(value) if value.mixer == "adaptive" else None
+        self.scheduler.cfg = self.adaptive.config if self.adaptive is not None else value
 
     @property
     def alpha_trace(self) -> list[Tensor]:
@@ -243,28 +249,25 @@ class DAIMHandle:
                              "(attach an operator to the env)", TELEOP_ACTION_KEY)
                 self._warned_missing = True
             return None
-        ref, valid = _reference(batch)                       # (B, A), B
+        ref, valid = reference(batch)                       # (B, A), B
         if self.cfg.mixer == "steady":
             ref = self.earned_state.steadied_reference(ref, valid)
         x_ref = self.action_normalizer(ref)[:, None, :]       # (B, 1, A)
         if self.cfg.reference_clip is not None:
             x_ref = x_ref.clamp(-self.cfg.reference_clip, self.cfg.reference_clip)
         if OBJECT_DYNAMICS_KEY in batch:
-            rows = _rows(batch[OBJECT_DYNAMICS_KEY], len(valid))  # B x 6: v (m/s), w (rad/s); NaN = unknown
+            dyn_rows = rows(batch[OBJECT_DYNAMICS_KEY], len(valid))  # B x 6: v (m/s), w (rad/s); NaN = unknown
         elif self.cfg.mixer in ("daim", "switch", "handover", *EARNED_AUTHORITY_MIXERS):
             raise KeyError(f"the {self.cfg.mixer!r} mixer needs the object's velocity under {OBJECT_DYNAMICS_KEY!r} "
                            "(operator_env.OperatorWrapper adds it; operator_dynamics='estimate' when the state is "
                            "not privileged)")
         else:
-            rows = [(0.0,) * 6] * len(valid)
-        gains = [dynamics_gains(row, self.cfg) for row in rows]  # (u, alpha_max): Eqs. 14, 13
+            dyn_rows = [(0.0,) * 6] * len(valid)
+        gains = [dynamics_gains(row, self.cfg) for row in dyn_rows]  # (u, alpha_max): Eqs. 14, 13
         ctx = MixContext(x_ref=x_ref, valid=valid, a_max=[g[1] for g in gains], u=[g[0] for g in gains])
         if self.cfg.mixer == "handover":
-            if OBJECT_RELATIVE_KEY not in batch:
-                raise KeyError(f"the 'handover' mixer needs the object's motion relative to the palm under "
-                               f"{OBJECT_RELATIVE_KEY!r} (operator_env.OperatorWrapper adds it)")
-            relative = _relative_rows(batch, len(valid))  # B x 4: distance (m), relative velocity (m/s)
-            arm_hand = [handover_gains(d, r, self.cfg) for d, r in zip(rows, relative)]
+            relative = relative_rows(batch, len(valid), "handover")  # B x 4: distance (m), relative velocity (m/s)
+            arm_hand = [handover_gains(d, r, self.cfg) for d, r in zip(dyn_rows, relative)]
             ctx.a_arm, ctx.a_max = [g[0] for g in arm_hand], [g[1] for g in arm_hand]
         elif self.cfg.mixer in EARNED_AUTHORITY_MIXERS:
             ctx.a_max = [guarded_alpha(a, w) for a, w in zip(ctx.a_max, self.earned_state.earned(len(valid)))]
@@ -284,6 +287,8 @@ class DAIMHandle:
 
     @torch.no_grad()
     def select_action(self, batch: dict, noise: Tensor | None = None, **kwargs) -> Tensor:
+        if self.adaptive is not None:
+            self.adaptive.tick(relative_rows(batch, batch_size(batch), "adaptive"))
         valid = self.control_tick(batch)
         self._flush_on_validity_change(batch, valid)
         return self._orig_select(batch, noise=noise, **kwargs)
@@ -294,17 +299,17 @@ class DAIMHandle:
         so the caller need not compute it again."""
         if self.cfg.mixer not in EARNED_AUTHORITY_MIXERS or TELEOP_ACTION_KEY not in batch:
             return None
-        if OBJECT_RELATIVE_KEY not in batch:
-            raise KeyError(f"the {self.cfg.mixer!r} mixer needs the object's motion relative to the palm under "
-                           f"{OBJECT_RELATIVE_KEY!r} (operator_env.OperatorWrapper adds it)")
-        ref, valid = _reference(batch)
-        self.earned_state.tick(self.cfg, ref, valid, _relative_rows(batch, len(valid)))
+        ref, valid = reference(batch)
+        self.earned_state.tick(self.cfg, ref, valid, relative_rows(batch, len(valid), self.cfg.mixer))
         return valid
 
     def reset(self, *args, **kwargs):
         """``policy.reset()``: a new episode, so the operator's earned weight starts again at 0 (and ``steady``'s
-        filter at the next reference, ``anchored``'s anchor at the next secure grasp)."""
+        filter at the next reference, ``anchored``'s anchor at the next secure grasp); ``adaptive`` scores the
+        episode that ended and runs the arm it draws next."""
         self.earned_state.reset()
+        if self.adaptive is not None:
+            self.scheduler.cfg = self.adaptive.next_episode()
         return self._orig_reset(*args, **kwargs)
 
     @property
@@ -326,39 +331,9 @@ class DAIMHandle:
         queues = getattr(self.policy, "_queues", None)
         if self.cfg.mixer == "none" or not queues or ACTION_KEY not in queues or len(queues[ACTION_KEY]) == 0:
             return  # the policy alone ignores the reference: its chunks stay valid whatever the glove does
-        if (valid if valid is not None else _batch_validity(batch)) != self.last_valid:
+        if (valid if valid is not None else batch_validity(batch)) != self.last_valid:
             queues[ACTION_KEY].clear()
             self.n_flushes += 1
-
-
-def _rows(x, n_rows: int) -> list[list[float]]:
-    """A batch entry (tensor on any device, array or list) as n_rows Python lists (the trailing dims flattened)."""
-    return torch.as_tensor(x).reshape(n_rows, -1).tolist()
-
-
-def _relative_rows(batch: dict, n_rows: int) -> list[list[float]]:
-    """B x 4 ``object_relative`` of the newest observation (of a (B, 4) or stacked (B, T, 4) entry): object-palm
-    distance (m), the object's velocity in the palm's frame (m/s)."""
-    return [row[-4:] for row in _rows(batch[OBJECT_RELATIVE_KEY], n_rows)]
-
-
-def _reference(batch: dict) -> tuple[Tensor, list[bool]]:
-    """The batch's teleop reference (B, A) float32 (zeros where unusable, on the device it came on) and which
-    elements have a usable one (finite and flagged valid)."""
-    ref = torch.as_tensor(batch[TELEOP_ACTION_KEY])
-    if ref.ndim == 3:  # (B, n_obs_steps, A): the newest
-        ref = ref[:, -1]
-    ref = ref.to(torch.float32)
-    valid = [all(map(math.isfinite, row)) for row in ref.tolist()]
-    if TELEOP_VALID_KEY in batch:
-        valid = [v and row[-1] > 0.5 for v, row in zip(valid, _rows(batch[TELEOP_VALID_KEY], len(valid)))]
-    if not all(valid):
-        ref = torch.where(torch.tensor(valid, device=ref.device)[:, None], ref, 0.0)
-    return ref, valid
-
-
-def _batch_validity(batch: dict) -> list[bool] | None:
-    return _reference(batch)[1] if TELEOP_ACTION_KEY in batch else None
 
 
 def attach_daim(policy, cfg: DAIMConfig | None = None, action_normalizer: Callable[[Tensor], Tensor] | None = None,

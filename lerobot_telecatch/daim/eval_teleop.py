@@ -192,6 +192,7 @@ class StepTrace:
         self.base_z: list[float] = []   # base height in the observation each action was taken in (m)
         self.alphas: list[float] = []
         self.goal: float | None = None
+        self.adaptive = getattr(self.handle, "adaptive", None)  # adaptive mixer: its arm and judgement go on record
 
     def __call__(self, obs, action, reward, terminated, truncated, info) -> None:
         ref = np.asarray(obs[TELEOP_ACTION], dtype=np.float64)
@@ -215,6 +216,8 @@ class StepTrace:
             z = self.base_z[1:] + [float(np.asarray(last_obs[AGENT_POS]).reshape(-1)[2])]  # after each step
             out["intent_error"] = intent_error(z, self.goal, intent_last_steps)
         out["mean_alpha"] = float(np.mean(self.alphas)) if self.alphas else None
+        if self.adaptive is not None:  # the arm this episode ran, and whether the hook judged it a catch
+            out.update(arm=self.adaptive.label, judged_caught=bool((self.adaptive.last_secure or [False])[0]))
         return out
 
 

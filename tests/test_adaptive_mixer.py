@@ -12,6 +12,7 @@ from lerobot_telecatch.core.daim_config import MIXERS, DAIMConfig, arm_configs, 
 from lerobot_telecatch.daim.adaptive_arms import AdaptiveArms, ThompsonArms
 from lerobot_telecatch.daim.agency import summarise
 from lerobot_telecatch.daim.denoise_hook import attach_daim
+from test_daim_integration import tiny_checkpoint  # noqa: F401  (the fixture)
 from test_guarded_mixer import A, FLYING, HELD, _tick, policy  # noqa: F401  (the fixture)
 
 torch.set_num_threads(1)
@@ -147,3 +148,22 @@ def test_adaptive_needs_the_objects_motion_relative_to_the_palm(policy):
     del batch["observation.object_relative"]
     with pytest.raises(KeyError, match="'adaptive' mixer needs the object's motion relative to the palm"):
         policy.select_action(batch)
+
+
+def test_eval_teleop_records_each_episodes_arm_and_judgement(tiny_checkpoint, tmp_path):
+    """Through eval-teleop on the real env: every episode of the `adaptive` row says which arm ran and whether
+    the hook judged it a catch; the method's agency counts the arms; with arms `none|none` (the policy alone
+    either way) the row's outcomes are the policy alone's, throw by throw."""
+    from lerobot_telecatch.daim.eval_teleop import EvalTeleopConfig, evaluate
+
+    cfg = EvalTeleopConfig(objects=["ball"], trials=3, operator="expert", policies={"dp": tiny_checkpoint},
+                           mixers=["adaptive:arms=none|daim", "adaptive:arms=none|none"], episode_length=15,
+                           include_tele_pure=False, include_baselines=False, progress=False)
+    res = evaluate(cfg)
+    rows = res["episodes"]["adaptive:arms=none|daim:dp"]
+    assert [r["arm"] for r in rows] and {r["arm"] for r in rows} <= {"none", "daim"}
+    assert all(isinstance(r["judged_caught"], bool) for r in rows)
+    arms = res["methods"]["adaptive:arms=none|daim:dp"]["agency"]["arms"]
+    assert arms == {a: [r["arm"] for r in rows].count(a) for a in arms} and sum(arms.values()) == 3
+    alone = [r["success"] for r in res["episodes"]["policy:dp"]]
+    assert [r["success"] for r in res["episodes"]["adaptive:arms=none|none:dp"]] == alone

@@ -195,3 +195,29 @@ def test_hold_mixers_and_intent_through_lerobot_eval(saved_dp_u3r, tmp_path):
         assert [r["seed"] for r in rows if r["step"] == 0] == [SEED, SEED + 1]
         n = min(len(rows), len(daim), 5)  # the first steps: the object is still flying towards the hand
         np.testing.assert_array_equal(_stack(rows[:n], "executed"), _stack(daim[:n], "executed"))
+
+
+def test_adaptive_runs_one_arm_per_episode_through_lerobot_eval(saved_dp_u3r, tmp_path):
+    """``--policy.daim.mixer=adaptive`` with the arms ``none|teleop`` (draccus fields of the policy's DAIMConfig):
+    each of the two episodes runs one arm from its first step to its last, the operator's reference exactly
+    (``teleop``) or the policy's own action (``none``), and a rerun draws the same arms. ``arm_seed=3`` draws
+    ``teleop`` first and ``none`` second whatever the first episode's outcome (``ThompsonArms(2, 3)``)."""
+    from lerobot_telecatch.daim.adaptive_arms import ThompsonArms
+
+    for outcome in (True, False):
+        bandit = ThompsonArms(2, seed=3)
+        first = bandit.choose(0.02)
+        bandit.update(first, [outcome])
+        assert (first, bandit.choose(0.02)) == (1, 0)
+    args = ["--policy.daim.mixer=adaptive", "--policy.daim.arms=none|teleop", "--policy.daim.arm_seed=3",
+            "--policy.n_action_steps=1"]
+    _, rows = _lerobot_eval(saved_dp_u3r, tmp_path / "adaptive", args)
+    _, again = _lerobot_eval(saved_dp_u3r, tmp_path / "adaptive_again", args)
+    arms = []
+    for episode in sorted({r["episode"] for r in rows if r["step"] == 0 and r["seed"] is not None}):
+        steps = [r for r in rows if r["episode"] == episode and r["reference_valid"]]
+        followed = np.abs(_stack(steps, "sent") - _stack(steps, "reference")).max(axis=1) < 1e-5  # alpha = 1
+        assert followed.all() or not followed.any(), f"episode {episode} mixed its arms"
+        arms.append("teleop" if followed.all() else "none")
+    assert arms == ["teleop", "none"]
+    np.testing.assert_array_equal(_stack(rows, "executed"), _stack(again, "executed"))

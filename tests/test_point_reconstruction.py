@@ -57,3 +57,21 @@ def test_unknown_reconstruction_is_one_clear_error():
         DPU3RConfig(reconstruction="copy")
     with pytest.raises(ValueError, match="reconstruction='copy'"):
         U3REncoder(reconstruction="copy")
+
+
+def test_masked_chamfer_is_the_chamfer_distance_to_the_kept_points_only():
+    import torch
+
+    from lerobot_telecatch.policies.point_reconstruction import chamfer_distance, masked_chamfer_distance
+
+    g = torch.Generator().manual_seed(0)
+    recon, points = torch.randn(3, 5, 3, generator=g), torch.randn(3, 7, 3, generator=g)
+    mask = torch.tensor([[1, 0, 1, 1, 0, 0, 1], [0] * 7, [1] * 7], dtype=torch.bool)
+    got = masked_chamfer_distance(recon, points, mask)
+    assert torch.isclose(got[0], chamfer_distance(recon[0], points[0][mask[0]]), atol=1e-5)
+    assert torch.isnan(got[1])                                        # nothing kept: no target
+    assert torch.isclose(got[2], chamfer_distance(recon[2], points[2]), atol=1e-5)
+    # by hand: one decoded point at the origin, kept targets at distance 1 and 2 (a far unkept one ignored)
+    one = masked_chamfer_distance(torch.zeros(1, 1, 3), torch.tensor([[[1.0, 0, 0], [0, 2.0, 0], [0, 0, 0.1]]]),
+                                  torch.tensor([[True, True, False]]))
+    assert torch.isclose(one, torch.tensor([1.0 + (1.0 + 4.0) / 2]))

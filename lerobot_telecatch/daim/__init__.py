@@ -5,9 +5,12 @@
   (ours: DAIM in flight, a weight the operator earns while the grasp is secure and loses when it slips) and
   ``steady`` / ``anchored`` (ours, session 12: ``guarded`` on a tremor-filtered reference / with a slip
   test that holds the object to where the grasp held it); ``earned_authority``: their per-tick state;
-  ``DAIMConfig`` (``core.daim_config``: the paper's defaults);
+  ``adaptive_arms``: the ``adaptive`` mixer (ours, session 15: one of several mixers per episode, learnt
+  over a session from how its episodes ended, preferring the operator's say); ``DAIMConfig``
+  (``core.daim_config``: the paper's defaults);
 - ``denoise_hook``: ``attach_daim(policy, DAIMConfig(mixer=...))`` puts a mixer inside any LeRobot
-  diffusion-family policy's denoising loop (``diffusion``, ``dp3``, ``dp_u3r``);
+  diffusion-family policy's denoising loop (``diffusion``, ``dp3``, ``dp_u3r``); ``hook_batch``: what it
+  reads from a batch;
 - ``operator_env``: the env wrapper that adds the operator's reference to the observation (gym id
   ``lerobot_telecatch/CatchTeleop-v0``, what ``--env.type=telecatch --env.operator=...`` builds);
   ``action_log``: its optional per-step log of what was executed (``--env.action_log``);

@@ -20,8 +20,9 @@ Batch keys (what LeRobot's ``preprocess_observation`` makes of the wrapper's obs
   ``observation.teleop_valid``   (B,) or (B, 1) 1 = fresh reference, 0 = none (silent glove)
   ``observation.object_dynamics`` (B, 6) object linear (m/s) and angular (rad/s) velocity, world frame
   ``observation.object_relative`` (B, 4) object-palm distance (m), relative velocity (m/s) (``handover``,
-                                  ``guarded`` and ``steady`` only; the last two read it every control tick in
-                                  ``select_action``, where ``steady`` also advances its reference filter)
+                                  the earned-authority mixers and ``adaptive`` only; all but ``handover`` read it
+                                  every control tick in ``select_action``: ``steady`` also advances its reference
+                                  filter there, ``adaptive`` judges how the episode is going)
 The reference is mapped into the policy's normalised action space by ``action_normalizer`` (built
 from the policy's preprocessor stats with ``action_normalizer_from_processor``).
 """

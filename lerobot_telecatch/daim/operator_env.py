@@ -14,7 +14,7 @@ plugin discovery does it through ``lerobot_telecatch.plugins``), i.e. ``Telecatc
                        until two poses were seen, which the DAIM hook maps to alpha = 0: the policy alone)
   ``object_relative``  (4,) object-palm distance (m) and the object's velocity in the palm's frame (m/s,
                        finite differences, NaN until two were seen; ``RelativeMotion``): what the
-                       ``handover``, ``guarded``, ``steady`` and ``anchored`` mixers read to tell "secure in the hand" from "in flight"
+                       ``handover``, ``guarded``, ``steady``, ``anchored`` and ``adaptive`` mixers read to tell "secure in the hand" from "in flight"
 
 In the env's ``object_state="tracked"`` / ``"none"`` settings (lerobot_env_telecatch/object_state.py) the
 simulator's object state never reaches DAIM: ``object_dynamics`` is the tracker's finite-difference velocity

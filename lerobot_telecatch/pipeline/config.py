@@ -49,7 +49,7 @@ class EvalStage:
     seed: int = 0
     operators: list[str] = field(default_factory=lambda: ["novice"])
     operator_seed: int = 0
-    mixers: list[str] = field(default_factory=lambda: ["daim"])  # daim | switch | forward_diffuse | teleop | handover | guarded | steady | anchored, or a spec <mixer>:<field>=<value>,...
+    mixers: list[str] = field(default_factory=lambda: ["daim"])  # daim | switch | forward_diffuse | teleop | handover | guarded | steady | anchored | adaptive, or a spec <mixer>:<field>=<value>,...
     intent: str | None = None        # "lift": one more run per operator where the operator also pursues a goal
                                      # only it knows (daim/intent.py); its table and Pareto plot in the report
     beta_v_sweep: list[float] = field(default_factory=list)    # the paper: [1, 10, 20]

@@ -12,6 +12,7 @@
 """
 from __future__ import annotations
 
+import torch
 from torch import Tensor, nn
 
 RECONSTRUCTIONS = ("per_point", "chamfer")
@@ -24,6 +25,18 @@ def chamfer_distance(a: Tensor, b: Tensor) -> Tensor:
     sq = (a.pow(2).sum(-1, keepdim=True) + b.pow(2).sum(-1).unsqueeze(-2)
           - 2.0 * a @ b.transpose(-1, -2)).clamp_min(0.0)          # (..., N, M)
     return sq.min(dim=-1).values.mean(-1) + sq.min(dim=-2).values.mean(-1)
+
+
+def masked_chamfer_distance(recon: Tensor, points: Tensor, mask: Tensor) -> Tensor:
+    """``chamfer_distance`` between each decoded cloud and only the points of its target that ``mask`` keeps (the
+    object's, say: an object-only reconstruction target inside a cloud of hand and object). (B, M, 3), (B, N, 3),
+    (B, N) bool -> (B,); NaN for a cloud whose mask keeps no point (the caller drops it)."""
+    sq = (recon.pow(2).sum(-1, keepdim=True) + points.pow(2).sum(-1).unsqueeze(-2)
+          - 2.0 * recon @ points.transpose(-1, -2)).clamp_min(0.0)      # (B, M, N)
+    keep = mask.unsqueeze(-2)                                            # (B, 1, N)
+    to_target = sq.masked_fill(~keep, float("inf")).min(dim=-1).values.mean(-1)           # (B,)
+    from_target = (sq.min(dim=-2).values * mask).sum(-1) / mask.sum(-1).clamp_min(1)    # (B,)
+    return torch.where(mask.any(-1), to_target + from_target, torch.full_like(to_target, float("nan")))
 
 
 class GlobalPointDecoder(nn.Module):

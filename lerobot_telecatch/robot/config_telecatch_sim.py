@@ -17,7 +17,7 @@ class TelecatchSimConfig(RobotConfig):
     operator (for DAIM in lerobot-rollout): a synthetic profile (``novice`` / ``expert`` / ``ideal`` / a JSON
     path), ``udp[:PORT]`` or ``replay:PATH``; adds ``observation.teleop_action`` / ``teleop_valid`` /
     ``object_dynamics`` (``operator_dynamics``: ``sim`` = the sim's velocities, ``estimate`` = finite
-    differences of the observed pose) / ``object_relative`` (the ``handover``, ``guarded``, ``steady`` and ``anchored`` mixers'). log_dir: ``catches.jsonl`` there, one line per finished catch."""
+    differences of the observed pose) / ``object_relative`` (the ``handover``, ``guarded``, ``steady``, ``anchored`` and ``adaptive`` mixers'). log_dir: ``catches.jsonl`` there, one line per finished catch."""
 
     hand: str = "shadow"
     objects: list[str] = field(default_factory=lambda: ["ball"])

@@ -298,17 +298,20 @@ class DepthCamera:
         return resample(points, self.n_points, rng, self.fallback)
 
 
+def resample_index(k: int, n_points: int, rng: np.random.Generator) -> np.ndarray:
+    """Which of ``k >= 1`` hits make an ``n_points`` cloud, in ray order: a random subset, or all of them plus
+    random repeats when short. (n_points,) indices; what ``resample`` keeps (so labels of the hits can follow)."""
+    if k >= n_points:
+        return np.sort(rng.choice(k, size=n_points, replace=False))
+    return np.sort(np.concatenate([np.arange(k), rng.integers(0, k, size=n_points - k)]))
+
+
 def resample(points: np.ndarray, n_points: int, rng: np.random.Generator, fallback: np.ndarray) -> np.ndarray:
     """Exactly ``n_points`` rows: a random subset, or all points plus random repeats when short."""
-    k = len(points)
-    if k == 0:
+    if len(points) == 0:
         return np.repeat(fallback[None, :], n_points, axis=0).astype(np.float32)
-    if k >= n_points:
-        choice = rng.choice(k, size=n_points, replace=False)
-    else:
-        choice = np.concatenate([np.arange(k), rng.integers(0, k, size=n_points - k)])
-    return points[np.sort(choice)].astype(np.float32)
+    return points[resample_index(len(points), n_points, rng)].astype(np.float32)
 
 
 __all__ = ["BASE_POS", "CATCH_REGION", "CameraConfig", "DepthCamera", "camera_frame", "frame_region", "project",
-           "ray_directions", "resample"]
+           "ray_directions", "resample", "resample_index"]

@@ -120,13 +120,18 @@ class DAIMConfig:
             arm_configs(self)  # one clear error for a bad arm list, at construction
 
 
+def arm_specs(cfg: DAIMConfig) -> list[str]:
+    """``adaptive``'s arms as written: the "|"-separated mixer specs of ``cfg.arms``, stripped (their labels)."""
+    return [spec.strip() for spec in cfg.arms.split("|")]
+
+
 def arm_configs(cfg: DAIMConfig) -> list[DAIMConfig]:
     """``adaptive``'s arms: each "|"-separated spec of ``cfg.arms`` as a DAIMConfig (its overrides written with
     ";" instead of ","), every field it leaves unset taken from ``cfg``. An empty list, an unknown field or a
     nested ``adaptive`` is one ValueError naming ``arms``."""
     from dataclasses import asdict
 
-    specs = [spec.strip() for spec in cfg.arms.split("|")]
+    specs = arm_specs(cfg)
     if len(specs) < 2 or not all(specs):
         raise ValueError(f"arms={cfg.arms!r}; expected at least two mixer specs separated by '|', e.g. "
                          "'none|daim|daim:beta_v=1'")

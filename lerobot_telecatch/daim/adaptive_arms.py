@@ -14,7 +14,7 @@ from __future__ import annotations
 import random
 from typing import Sequence
 
-from ..core.daim_config import DAIMConfig, arm_configs
+from ..core.daim_config import DAIMConfig, arm_configs, arm_specs
 from .schedule import is_secure
 
 
@@ -55,7 +55,7 @@ class AdaptiveArms:
 
     def __init__(self, cfg: DAIMConfig):
         self.arms = arm_configs(cfg)
-        self.labels = [spec.strip() for spec in cfg.arms.split("|")]
+        self.labels = arm_specs(cfg)
         self.bandit = ThompsonArms(len(self.arms), cfg.arm_seed)
         self.margin = cfg.say_margin
         self.arm = self.bandit.choose(self.margin)

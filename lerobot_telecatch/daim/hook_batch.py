@@ -28,7 +28,8 @@ def relative_rows(batch: dict, n_rows: int, mixer: str) -> list[list[float]]:
 def batch_size(batch: dict) -> int:
     """B of a batch, read from its ``object_relative`` entry ((B, 4) or (B, T, 4); one row when unbatched)."""
     x = batch.get(OBJECT_RELATIVE_KEY)
-    return 1 if x is None or torch.as_tensor(x).ndim < 2 else int(torch.as_tensor(x).shape[0])
+    shape = () if x is None else torch.as_tensor(x).shape
+    return int(shape[0]) if len(shape) >= 2 else 1
 
 
 def reference(batch: dict) -> tuple[Tensor, list[bool]]:

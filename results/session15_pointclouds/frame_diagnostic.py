@@ -41,8 +41,7 @@ def main() -> None:
     view_mask = torch.as_tensor(frames["mask"]).index_select(1, index)             # (F, 256)
     obj_only = study.object_only_views(clouds, view_mask)                           # (F, 256, 3)
     obj_centroid = obj_only.mean(1, keepdim=True)                                   # (F, 1, 3)
-    scale = (study.HI - study.LO) / 2
-    palm = ((torch.as_tensor(frames["palm_pos"]) - study.LO) / scale - 1).float()[:, None]   # (F, 1, 3) normalised
+    palm = study.normalised(torch.as_tensor(frames["palm_pos"])).float()[:, None]   # (F, 1, 3) normalised
     inputs = {"object's points, catch-region frame (as the study's oracle)": obj_only,
               "object's points, centred on their centroid": obj_only - obj_centroid,
               "whole view, centred on the object's centroid": view - obj_centroid,

@@ -34,12 +34,12 @@ import torch
 from lerobot_env_telecatch.catch_env import TelecatchEnv
 from lerobot_env_telecatch.config import headless_config
 from lerobot_env_telecatch.objects import get_object
-from lerobot_env_telecatch.point_cloud import CATCH_REGION, DepthCamera
+from lerobot_env_telecatch.point_cloud import CATCH_REGION, DepthCamera, resample_index
 from lerobot_telecatch.core.episode import run_episode
 from lerobot_telecatch.expert.checkpoint import ExpertPolicy, shipped_expert_dir
 from lerobot_telecatch.expert.evaluate import ExpertActor, expert_slot
 from lerobot_telecatch.policies import linear_probe as lp
-from lerobot_telecatch.policies.feature_probe import ProbeConfig, ProbeFrames, global_features, probe_scores
+from lerobot_telecatch.policies.feature_probe import ProbeConfig, ProbeFrames, _fit_episodes, global_features, probe_scores
 from lerobot_telecatch.policies.point_reconstruction import masked_chamfer_distance
 from lerobot_telecatch.policies.point_subset import gather_points, random_point_indices, strided_point_indices
 from lerobot_telecatch.policies.pointcloud_encoder import U3REncoder
@@ -66,7 +66,9 @@ def record_frames(episodes: int, stride: int, seed: int) -> dict:
             def act(obs, step, actor=actor, ep=ep, oi=oi):
                 if step % stride == 0:
                     points, geoms = camera.cast(env.model, env.data)
-                    keep = _resample_index(len(points), rng)
+                    if not len(points):
+                        raise RuntimeError("an empty cloud: the camera saw nothing")
+                    keep = resample_index(len(points), N_POINTS, rng)  # the env's resample, as indices
                     state = obs["environment_state"]
                     out["cloud"].append(points[keep].astype(np.float32))
                     out["mask"].append(env.idx.object_geom_mask[geoms[keep]])
@@ -84,15 +86,6 @@ def record_frames(episodes: int, stride: int, seed: int) -> dict:
     frames = {k: np.stack(v) if k in ("cloud", "mask", "pos", "quat", "palm_pos") else np.array(v) for k, v in out.items()}
     frames["objects"] = objects
     return frames
-
-
-def _resample_index(k: int, rng: np.random.Generator) -> np.ndarray:
-    """The env's `resample` as indices (so the mask follows the points): a random subset, or all plus repeats."""
-    if k == 0:
-        raise RuntimeError("an empty cloud: the camera saw nothing")
-    if k >= N_POINTS:
-        return np.sort(rng.choice(k, size=N_POINTS, replace=False))
-    return np.sort(np.concatenate([np.arange(k), rng.integers(0, k, size=N_POINTS - k)]))
 
 
 def cached_frames(args) -> dict:
@@ -115,13 +108,9 @@ def normalised(cloud: torch.Tensor) -> torch.Tensor:
 
 def probe_frames(frames: dict, fit_fraction: float = 0.7) -> ProbeFrames:
     """feature_probe's split: per object the first 70% of the episodes fit (their last 30% choose penalties)."""
-    fit_eps, inner_eps = set(), set()
-    for oi in range(len(frames["objects"])):
-        eps = sorted(set(frames["episode"][frames["object"] == oi].tolist()))
-        n_fit = min(max(round(fit_fraction * len(eps)), 1), len(eps) - 1)
-        n_inner_fit = min(max(round(fit_fraction * n_fit), 1), n_fit - 1)
-        fit_eps.update(eps[:n_fit])
-        inner_eps.update(eps[n_inner_fit:n_fit])
+    label_of = {int(e): int(o) for e, o in zip(frames["episode"], frames["object"])}
+    fit_eps = _fit_episodes(label_of, fit_fraction)
+    inner_eps = fit_eps - _fit_episodes({e: o for e, o in label_of.items() if e in fit_eps}, fit_fraction)
     return ProbeFrames(clouds=torch.as_tensor(frames["cloud"]), position=frames["pos"].astype(np.float64),
                        rotation=lp.rotation_matrices(frames["quat"].astype(np.float64)),
                        category=frames["object"], fit=np.isin(frames["episode"], sorted(fit_eps)),

@@ -33,7 +33,7 @@ def main() -> None:
     torch.set_num_threads(1)
     frames = study.cached_frames(argparse.Namespace(cache=args.cache, episodes=20, stride=2, seed=0))
     pf = study.probe_frames(frames)
-    palm = ((torch.as_tensor(frames["palm_pos"]) - study.LO) / ((study.HI - study.LO) / 2) - 1).float()[:, None]
+    palm = study.normalised(torch.as_tensor(frames["palm_pos"])).float()[:, None]
     clouds = study.normalised(torch.as_tensor(frames["cloud"])) - palm            # (F, 1300, 3), palm frame
     masks = torch.as_tensor(frames["mask"])
     fit_rows = torch.as_tensor(np.flatnonzero(pf.fit))

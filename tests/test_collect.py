@@ -345,3 +345,20 @@ def test_collection_records_how_often_actions_sit_at_their_bounds(collected):
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == (1 if over else 0), out.stderr
     assert ("warning:" in out.stdout) == bool(over)
+
+
+def test_parquet_read_on_the_calling_thread_equals_pyarrows_read_table(collected):
+    """``expert.parquet_read.read_table`` (what ``check-actions`` and the merge read with, so no arrow
+    pool thread outlives a read) gives pyarrow's own ``pq.read_table``: every data file, whole and one
+    column, the extension-typed cloud column included."""
+    import pyarrow.parquet as pq
+
+    from lerobot_telecatch.expert.parquet_read import read_table
+
+    files = sorted((collected / "data").rglob("*.parquet"))
+    assert files
+    for f in files:
+        ours, theirs = read_table(f), pq.read_table(f)
+        assert ours.schema.equals(theirs.schema, check_metadata=True) and ours.equals(theirs)
+        assert "observation.point_cloud" in ours.column_names
+        assert read_table(f, columns=["action"]).equals(pq.read_table(f, columns=["action"]))

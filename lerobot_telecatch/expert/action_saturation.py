@@ -67,12 +67,12 @@ def saturation_warning(report: dict) -> str | None:
 
 def dataset_actions(root: str | Path, key: str = "action") -> np.ndarray:
     """(N, A) every frame's ``key`` from a LeRobot v3 dataset folder's ``data/*/*.parquet`` files."""
-    import pyarrow.parquet as pq
+    from .parquet_read import read_table
 
     files = sorted(glob.glob(str(Path(root) / "data" / "*" / "*.parquet")))
     if not files:
         raise FileNotFoundError(f"no data/*/*.parquet under {root}: expected a LeRobot v3 dataset folder")
-    parts = [np.asarray(pq.read_table(f, columns=[key]).column(key).to_pylist(), dtype=np.float64) for f in files]
+    parts = [np.asarray(read_table(f, columns=[key]).column(key).to_pylist(), dtype=np.float64) for f in files]
     return np.concatenate(parts, axis=0)
 
 

@@ -66,9 +66,9 @@ def _read_data_file(path, tables: dict):
     """A shard's data file as LeRobot's merge sees it: a pandas frame of the scalar columns only (the ones
     it re-indexes). The whole arrow table waits in ``tables`` under the token in ``df.attrs`` (a string:
     pandas deep-copies ``attrs`` on every column access)."""
-    import pyarrow.parquet as pq
+    from .parquet_read import read_table
 
-    table = pq.read_table(path)
+    table = read_table(path)
     nested = [f.name for f in table.schema if is_nested(f.type)]
     df = table.drop_columns(nested).to_pandas()
     token = str(path)

@@ -96,17 +96,19 @@ def test_wrapper_gives_daim_the_tracked_state_and_the_operator_the_real_scene():
 
 
 def test_tracked_policy_trains_evaluates_in_its_setting_and_probes(datasets, tmp_path):
+    """A palm-frame DP-U3R (``cloud_frame=palm``: the dataset statistics reach it through ``lerobot-train``)."""
     from lerobot_telecatch.daim.eval_teleop import EvalTeleopConfig, evaluate
     from lerobot_telecatch.policies.feature_probe import ProbeConfig, run as probe
 
     out_dir = tmp_path / "train"
     log = _run([str(BIN / "lerobot-train"), "--policy.type=dp_u3r", "--policy.reconstruction=chamfer",
-                "--policy.encoder_points=64", "--dataset.repo_id=test/tracked", f"--dataset.root={datasets['tracked']}",
+                "--policy.encoder_points=64", "--policy.cloud_frame=palm", "--dataset.repo_id=test/tracked", f"--dataset.root={datasets['tracked']}",
                 "--steps=2", "--batch_size=2", "--num_workers=0", "--log_freq=1", "--save_freq=2",
                 f"--output_dir={out_dir}", "--policy.push_to_hub=false", "--wandb.enable=false",
                 "--policy.device=cpu"])
     assert "loss_recon:" in log
     ckpt = str(out_dir / "checkpoints" / "last" / "pretrained_model")
+    assert json.loads((Path(ckpt) / "config.json").read_text())["cloud_frame"] == "palm"  # the palm frame all through
     _run([str(BIN / "lerobot-eval"), f"--policy.path={ckpt}", "--env.type=telecatch", "--env.object_state=tracked",
           "--env.episode_length=12", "--eval.n_episodes=1", "--eval.batch_size=1", f"--output_dir={tmp_path / 'le'}",
           "--policy.device=cpu"])

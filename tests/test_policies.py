@@ -70,6 +70,25 @@ def test_u3r_global_feature_is_256_and_recon_shape():
     assert out.global_feature.shape == (3, 256) and out.z.shape == (3, 256) and out.recon.shape == (3, 1300, 3)
 
 
+def test_u3r_global_projection_conditions_on_dp3s_head_of_fg():
+    """``projection_dim``: the policy is conditioned on LayerNorm(Linear(f^g)), computed here from f^g itself;
+    the fast f^g-only path (inference) and the training path agree; attention and reconstruction keep f^g."""
+    torch.manual_seed(0)
+    enc = U3REncoder(projection_dim=64).eval()
+    points = torch.rand(3, 1300, 3)
+    with torch.no_grad():
+        out = enc(points, with_recon=True)
+        fast = enc(points).global_feature
+        fg = enc.point_mlp(points).max(dim=1).values                                     # (3, 256)
+        lin, norm = enc.projection
+        expected = torch.nn.functional.layer_norm(fg @ lin.weight.T + lin.bias, (64,), norm.weight, norm.bias)
+    assert enc.feature_dim == 64 and out.global_feature.shape == (3, 64) and out.z.shape == (3, 256)
+    torch.testing.assert_close(out.global_feature, expected, rtol=0, atol=1e-5)
+    torch.testing.assert_close(fast, expected, rtol=0, atol=1e-4)
+    with pytest.raises(ValueError, match="global_projection=0"):
+        PreTrainedConfig.get_choice_class("dp_u3r")(global_projection=0)
+
+
 def test_noise_only_in_training_mode():
     torch.manual_seed(0)
     enc = U3REncoder(noise_std=0.05)

@@ -62,6 +62,7 @@ class ProbeFrames:
     fit: np.ndarray            # (F,) True for the frames of fitting episodes
     inner: np.ndarray          # (F,) True for the fitting frames that choose the penalty (inner validation)
     objects: list[str]
+    palm: np.ndarray | None = None  # (F, 3) m, the palm's position (what a ``cloud_frame=palm`` encoder centres on)
 
 
 def load_frames(cfg: ProbeConfig) -> ProbeFrames:
@@ -88,8 +89,9 @@ def load_frames(cfg: ProbeConfig) -> ProbeFrames:
     sub = ds.hf_dataset.select(rows.tolist()).with_format("numpy", columns=[OBS_POINT_CLOUD, OBS_ENV_STATE])
     clouds = torch.as_tensor(np.stack(sub[OBS_POINT_CLOUD]), dtype=torch.float32)     # (F, N, 3)
     state = np.stack(sub[OBS_ENV_STATE]).astype(np.float64)                               # (F, 31)
+    palm = names.index("palm_pos_x")
     return ProbeFrames(clouds=clouds, position=state[:, OBJECT_POS],
-                       rotation=lp.rotation_matrices(state[:, OBJECT_QUAT]),
+                       rotation=lp.rotation_matrices(state[:, OBJECT_QUAT]), palm=state[:, palm:palm + 3],
                        category=np.array([objects.index(label_of[e]) for e in ep[rows]]),
                        fit=np.isin(ep[rows], sorted(fit_eps)), inner=np.isin(ep[rows], sorted(inner_eps)),
                        objects=objects)
@@ -111,15 +113,33 @@ def _fit_episodes(label_of: dict[int, str], fit_fraction: float) -> set[int]:
     return chosen
 
 
+def palm_only_state(policy, palm: np.ndarray) -> torch.Tensor:
+    """(B, D) environment states in the policy's layout holding only the palm (B, 3) m (zeros elsewhere: a
+    palm-frame encoder reads nothing else of it)."""
+    i = policy.diffusion.palm_frame.palm_index
+    env = torch.zeros(len(palm), policy.config.env_state_feature.shape[0])
+    env[:, i:i + 3] = torch.as_tensor(palm, dtype=torch.float32)
+    return env
+
+
 @torch.no_grad()
-def global_features(policy, preprocessor, clouds: torch.Tensor, batch_size: int) -> np.ndarray:
-    """f^g (F, d) of each cloud as the policy computes it at inference (its normalisation, its encoder view)."""
+def global_features(policy, preprocessor, clouds: torch.Tensor, batch_size: int,
+                    palm: np.ndarray | None = None) -> np.ndarray:
+    """f^g (F, d) of each cloud as the policy computes it at inference (its normalisation, its encoder view,
+    its ``cloud_frame``: a palm-frame encoder gets each frame's ``palm`` (F, 3) m in its own state layout)."""
     model = policy.diffusion
+    palm_frame = getattr(model, "palm_frame", None)
+    if palm_frame is not None and palm is None:
+        raise ValueError("a cloud_frame=palm encoder needs each frame's palm position")
     out = []
     for start in range(0, len(clouds), batch_size):
-        batch = preprocessor({OBS_POINT_CLOUD: clouds[start:start + batch_size]})
+        obs = {OBS_POINT_CLOUD: clouds[start:start + batch_size]}
+        if palm_frame is not None:
+            obs[OBS_ENV_STATE] = palm_only_state(policy, palm[start:start + batch_size])
+        batch = preprocessor(obs)
         cloud = batch[OBS_POINT_CLOUD].unsqueeze(1)                       # (B, 1, N, 3) normalised
-        out.append(model.encode_point_cloud(cloud).global_feature[:, 0].double().numpy())
+        env_n = batch[OBS_ENV_STATE].unsqueeze(1) if palm_frame is not None else None   # (B, 1, D)
+        out.append(model.encode_point_cloud(cloud, env_state=env_n).global_feature[:, 0].double().numpy())
     return np.concatenate(out)
 
 
@@ -182,7 +202,7 @@ def run(cfg: ProbeConfig) -> int:
         loaded = load_policy(path, field="policies")
         report["rows"][label] = {"path": str(path), "type": loaded.policy.config.type,
                                  **probe_scores(global_features(loaded.policy, loaded.preprocessor, frames.clouds,
-                                                                cfg.batch_size), frames, cfg)}
+                                                                cfg.batch_size, frames.palm), frames, cfg)}
         print(f"{label}: {report['rows'][label]}", flush=True)
         randoms.setdefault(loaded.policy.config.type, (loaded, label))
     if cfg.random_encoder:
@@ -191,7 +211,7 @@ def run(cfg: ProbeConfig) -> int:
             row = f"random {kind} encoder"
             report["rows"][row] = {"path": f"re-initialised encoder of {label}", "type": kind,
                                    **probe_scores(global_features(fresh, loaded.preprocessor, frames.clouds,
-                                                                  cfg.batch_size), frames, cfg)}
+                                                                  cfg.batch_size, frames.palm), frames, cfg)}
             print(f"{row}: {report['rows'][row]}", flush=True)
     out = Path(cfg.out_dir)
     out.mkdir(parents=True, exist_ok=True)

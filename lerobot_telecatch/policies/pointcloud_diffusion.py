@@ -45,6 +45,7 @@ from lerobot.utils.import_utils import require_package
 
 from ..core.daim_config import DAIMConfig, attach_denoise_hook
 from ..core.keys import ACTION, ACTION_IS_PAD, OBS_ENV_STATE, OBS_POINT_CLOUD, OBS_STATE
+from .cloud_frame import PalmFrame, check_cloud_frame, palm_state_index
 from .fast_unet import fast_conditional_sample
 from .frame_cache import FrameFeatureCache
 from .point_subset import encoder_view
@@ -110,6 +111,9 @@ class PointCloudDiffusionConfig(DiffusionConfig):
     # ~95% of a CPU training step at 1300 points (BENCHMARKS.md, issue 13).
     encoder_points: int | None = None
     point_mlp_dims: tuple[int, ...] = (32, 256)
+    # the frame the encoder reads the cloud in (cloud_frame.py): "world" as the camera gives it (every checkpoint
+    # before the field), or "palm": translated so the palm (proprioception, in environment_state) is the origin
+    cloud_frame: str = "world"
     use_env_state: bool = True  # condition also on observation.environment_state when the dataset has it
     fast_inference: bool = True  # no-grad sampling on the packed UNet (fast_unet.py); same actions
     cache_frame_features: bool = True  # inference: reuse f^g of frames still in the observation window
@@ -125,6 +129,7 @@ class PointCloudDiffusionConfig(DiffusionConfig):
         if self.encoder_points is not None and not 0 < self.encoder_points <= self.num_points:
             raise ValueError(f"encoder_points={self.encoder_points}: expected null (all points) or an integer "
                              f"in [1, num_points={self.num_points}]")
+        check_cloud_frame(self.cloud_frame)
 
     @property
     def point_cloud_feature(self):
@@ -143,6 +148,11 @@ class PointCloudDiffusionConfig(DiffusionConfig):
                                     f"{tuple(ft.shape)}")
         if self.image_features:
             raise ValueError(f"{type(self).__name__} does not take image inputs; got {list(self.image_features)}")
+        if self.cloud_frame == "palm":
+            if self.env_state_feature is None:
+                raise ValueError(f"--policy.cloud_frame=palm reads the palm from `{OBS_ENV_STATE}`, which the "
+                                 "dataset / input features lack")
+            palm_state_index(int(self.env_state_feature.shape[0]))
 
     @property
     def conditions_on_env_state(self) -> bool:
@@ -163,6 +173,8 @@ class PointCloudDiffusionModel(DiffusionModel):
         nn.Module.__init__(self)  # DiffusionModel.__init__ would size the UNet for state/env/images only
         self.config = config
         self.pc_encoder = encoder
+        self.palm_frame = (PalmFrame(palm_state_index(int(config.env_state_feature.shape[0])))
+                           if config.cloud_frame == "palm" else None)
         cond_dim = config.robot_state_feature.shape[0] + encoder.feature_dim
         if config.conditions_on_env_state:
             cond_dim += config.env_state_feature.shape[0]
@@ -207,23 +219,35 @@ class PointCloudDiffusionModel(DiffusionModel):
     def clear_frame_cache(self) -> None:
         self.__dict__.pop("_telecatch_frame_cache", None)
 
-    def point_features(self, cloud: Tensor) -> Tensor:
-        """f^g of each frame, (B, T, N, 3) normalised clouds -> (B, T, d); at inference with
-        ``cache_frame_features`` a frame already encoded (same content, same encoder weights) is reused."""
-        cloud = self._checked_frames(cloud)
+    def point_features(self, cloud: Tensor, env_state: Tensor | None = None) -> Tensor:
+        """f^g of each frame, (B, T, N, 3) normalised clouds (and (B, T, D) environment states, read in the
+        palm frame) -> (B, T, d); at inference with ``cache_frame_features`` a frame already encoded (same
+        content in the encoder's frame, same encoder weights) is reused."""
+        cloud = self.in_cloud_frame(self._checked_frames(cloud), env_state)
         if not self._use_frame_cache():
             return self._encode(self.encoder_view(cloud)).global_feature
         return self._frame_cache().features(cloud, lambda c: self._encode(self.encoder_view(c)).global_feature)
 
-    def prefetch_point_features(self, frame: Tensor) -> None:
-        """Encode one (B, N, 3) frame now (inference) so a later chunk that still sees it reuses it."""
+    def prefetch_point_features(self, frame: Tensor, env_state: Tensor | None = None) -> None:
+        """Encode one (B, N, 3) frame (with its (B, D) environment state) now (inference) so a later chunk
+        that still sees it reuses it."""
         if self._use_frame_cache():
-            self.point_features(frame.unsqueeze(1))
+            self.point_features(frame.unsqueeze(1), None if env_state is None else env_state.unsqueeze(1))
 
-    def encode_point_cloud(self, cloud: Tensor, with_recon: bool = False) -> EncoderOutput:
-        """(B, T, N, 3) normalised clouds -> EncoderOutput with global_feature (B, T, d)
-        (and recon (B, T, N, 3) if requested)."""
-        return self._encode(self.encoder_view(self._checked_frames(cloud)), with_recon)
+    def encode_point_cloud(self, cloud: Tensor, with_recon: bool = False,
+                           env_state: Tensor | None = None) -> EncoderOutput:
+        """(B, T, N, 3) normalised clouds (+ (B, T, D) environment states for the palm frame) ->
+        EncoderOutput with global_feature (B, T, d) (and recon (B, T, N, 3) if requested)."""
+        cloud = self.in_cloud_frame(self._checked_frames(cloud), env_state)
+        return self._encode(self.encoder_view(cloud), with_recon)
+
+    def in_cloud_frame(self, cloud: Tensor, env_state: Tensor | None) -> Tensor:
+        """(B, T, N, 3) -> the cloud in the config's ``cloud_frame`` (cloud_frame.py); the world frame as is."""
+        if self.palm_frame is None:
+            return cloud
+        if env_state is None:
+            raise KeyError(f"cloud_frame=palm needs `{OBS_ENV_STATE}` (the palm's position) beside the cloud")
+        return self.palm_frame(cloud, env_state if env_state.dim() == 3 else env_state.unsqueeze(1))
 
     def _checked_frames(self, cloud: Tensor) -> Tensor:
         """A checked (B, T, N, 3) cloud ((B, N, 3) -> (B, 1, N, 3)); one clear error otherwise."""
@@ -254,7 +278,8 @@ class PointCloudDiffusionModel(DiffusionModel):
 
     def _prepare_global_conditioning(self, batch: dict[str, Tensor]) -> Tensor:
         """Used by LeRobot's ``generate_actions`` (inference)."""
-        return self.global_conditioning(batch, self.point_features(batch[self.config.point_cloud_key]))
+        return self.global_conditioning(batch, self.point_features(batch[self.config.point_cloud_key],
+                                                                   batch.get(OBS_ENV_STATE)))
 
     # ---- training
     def noise_prediction_loss(self, batch: dict[str, Tensor], global_cond: Tensor,
@@ -286,7 +311,8 @@ class PointCloudDiffusionModel(DiffusionModel):
         lambda_recon = float(getattr(self.config, "lambda_recon", 0.0))
         lambda_noise = float(getattr(self.config, "lambda_noise", 1.0))
         cloud = batch[self.config.point_cloud_key]                           # (B, T, N, 3), normalised
-        cloud = self.encoder_view(self._checked_frames(cloud))              # (B, T, K, 3)
+        cloud = self.in_cloud_frame(self._checked_frames(cloud), batch.get(OBS_ENV_STATE))
+        cloud = self.encoder_view(cloud)                                     # (B, T, K, 3)
         enc = self._encode(cloud, with_recon=lambda_recon > 0)
         loss_noise = self.noise_prediction_loss(batch, self.global_conditioning(batch, enc.global_feature))
         loss = lambda_noise * loss_noise
@@ -313,7 +339,16 @@ class PointCloudDiffusionPolicy(DiffusionPolicy):
         self.config = config
         self._queues = None
         self.diffusion = PointCloudDiffusionModel(config, self.make_encoder(config))
+        if self.diffusion.palm_frame is not None and kwargs.get("dataset_stats") is not None:
+            self.set_palm_frame_stats(kwargs["dataset_stats"])
         self.reset()
+
+    def set_palm_frame_stats(self, stats: dict) -> None:
+        """The palm frame's affine maps from the dataset's statistics (what the preprocessor normalises with)."""
+        mode = {ft: m.value if hasattr(m, "value") else str(m) for ft, m in self.config.normalization_mapping.items()}
+        cloud_type = self.config.point_cloud_feature.type.value
+        self.diffusion.palm_frame.set_stats(stats[self.config.point_cloud_key], mode[cloud_type],
+                                            stats[OBS_ENV_STATE], mode[self.config.env_state_feature.type.value])
 
     @classmethod
     def make_encoder(cls, config: PointCloudDiffusionConfig) -> nn.Module:
@@ -345,7 +380,8 @@ class PointCloudDiffusionPolicy(DiffusionPolicy):
         action = super().select_action(batch, noise=noise)
         queue = self._queues[self.config.point_cloud_key]
         if len(self._queues[ACTION]) == 0 and queue and self.config.n_obs_steps > 1:
-            self.diffusion.prefetch_point_features(queue[-1])
+            env_queue = self._queues.get(OBS_ENV_STATE)
+            self.diffusion.prefetch_point_features(queue[-1], env_queue[-1] if env_queue else None)
         return action
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float]]:

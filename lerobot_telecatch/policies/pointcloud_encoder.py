@@ -6,7 +6,8 @@ Shapes: B = batch (times observation steps), N = points, C = channels, d = featu
 - ``U3REncoder`` (DP-U3R, paper Eqs. 6-8): Gaussian perturbation in training mode only, per-point
   features f_i, max-pooled global feature f^g (d = 256), an attention module A({f_i}, f^g) -> z, and a
   reconstruction task: per point from z and f_i (Eq. 8), or the whole cloud from z alone under a Chamfer
-  loss (``point_reconstruction.py``). Only f^g conditions the policy.
+  loss (``point_reconstruction.py``). Only f^g conditions the policy (or, with ``projection_dim``, DP3's
+  Linear -> LayerNorm head of it).
 - ``DP3Encoder`` (DP3 baseline): per-point MLP with LayerNorm, max-pool, projection + LayerNorm; no
   noise, no reconstruction.
 
@@ -197,7 +198,7 @@ def reconstruction_loss(points: Tensor, recon: Tensor) -> Tensor:
 
 @dataclass
 class EncoderOutput:
-    global_feature: Tensor          # (B, d) f^g: the only part that conditions the diffusion model
+    global_feature: Tensor          # (B, d) f^g (or its projection): the only part that conditions the model
     recon: Tensor | None = None     # (B, N, 3) p^ (training / with_recon only)
     z: Tensor | None = None         # (B, d)
     recon_index: Tensor | None = None  # (B, M') the points ``recon`` predicts, when a subset; None: all
@@ -207,7 +208,8 @@ class U3REncoder(nn.Module):
     """DP-U3R's unsupervised 3D representation encoder."""
 
     def __init__(self, dims: tuple[int, ...] = (64, 128, 256), noise_std: float = 0.01, n_heads: int = 4,
-                 recon_hidden: int = 128, recon_points: int | None = None, reconstruction: str = "per_point"):
+                 recon_hidden: int = 128, recon_points: int | None = None, reconstruction: str = "per_point",
+                 projection_dim: int | None = None):
         super().__init__()
         if reconstruction not in RECONSTRUCTIONS:
             raise ValueError(f"reconstruction={reconstruction!r}; expected one of {RECONSTRUCTIONS}")
@@ -221,7 +223,15 @@ class U3REncoder(nn.Module):
             self.recon_head = GlobalPointDecoder(dims[-1], recon_hidden, recon_points or DEFAULT_DECODED_POINTS)
         else:
             self.recon_head = ReconstructionHead(dims[-1], recon_hidden)
-        self.feature_dim = dims[-1]
+        # None (the paper): f^g conditions the policy as it is; an int: Linear -> LayerNorm of f^g to that size
+        # conditions it (DP3's head), while the attention and the reconstruction still read f^g itself
+        self.projection = (nn.Sequential(nn.Linear(dims[-1], projection_dim), nn.LayerNorm(projection_dim))
+                           if projection_dim else None)
+        self.feature_dim = projection_dim or dims[-1]
+
+    def conditioning(self, fg: Tensor) -> Tensor:
+        """(B, d) f^g -> (B, feature_dim) the feature the diffusion model is conditioned on."""
+        return fg if self.projection is None else self.projection(fg)
 
     def perturb(self, points: Tensor) -> Tensor:
         """p~ = p + xi, xi ~ N(0, sigma^2 I), in training mode only. (B, N, 3) -> (B, N, 3)."""
@@ -231,20 +241,20 @@ class U3REncoder(nn.Module):
 
     def forward(self, points: Tensor, with_recon: bool = False) -> EncoderOutput:
         if not with_recon:  # inference / f^g only: attention and reconstruction head are training-only
-            return EncoderOutput(global_feature=self.point_mlp.max_pooled(self.perturb(points)))
+            return EncoderOutput(global_feature=self.conditioning(self.point_mlp.max_pooled(self.perturb(points))))
         f = self.point_mlp(self.perturb(points))  # (B, N, d)
         fg = max_pool_points(f)                   # (B, d)
         z = self.attention(f, fg)                  # (B, d)
         if self.reconstruction == "chamfer":
-            return EncoderOutput(global_feature=fg, recon=self.recon_head(z), z=z)  # (B, M, 3) from z alone
+            return EncoderOutput(global_feature=self.conditioning(fg), recon=self.recon_head(z), z=z)  # from z alone
         n_points = points.shape[-2]
         if self.recon_points is None or self.recon_points >= n_points:
-            return EncoderOutput(global_feature=fg, recon=self.recon_head(f, z), z=z)
+            return EncoderOutput(global_feature=self.conditioning(fg), recon=self.recon_head(f, z), z=z)
         # Eq. 8 as a Monte-Carlo mean over a uniform random subset of M' points per cloud (unbiased for the
         # mean over all M points); f^g, z and the attention still see every point.
         index = random_point_indices(points.shape[0], n_points, self.recon_points, device=points.device)
         recon = self.recon_head(gather_points(f, index), z)             # (B, M', 3)
-        return EncoderOutput(global_feature=fg, recon=recon, z=z, recon_index=index)
+        return EncoderOutput(global_feature=self.conditioning(fg), recon=recon, z=z, recon_index=index)
 
     def recon_loss(self, points: Tensor, recon: Tensor, index: Tensor | None = None) -> Tensor:
         """The reconstruction loss per cloud against the clean ``points`` (B, N, 3) the encoder read: Eq. 8 on

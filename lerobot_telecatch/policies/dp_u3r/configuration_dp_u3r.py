@@ -31,6 +31,9 @@ class DPU3RConfig(PointCloudDiffusionConfig):
         of a CPU training step); configs/policies/dp_u3r.json sets 128 with 256 encoder points, where the
         head is the largest part of a step after the UNet (BENCHMARKS.md, issue 13). With ``chamfer``: the
         number of points the decoder outputs (None: 128).
+    global_projection: None (the paper) conditions the UNet on f^g itself (256-d); an int conditions it on
+        Linear -> LayerNorm of f^g to that size, as DP3 does with its pooled feature (beyond the paper; the
+        attention and reconstruction still read f^g).
     """
 
     point_mlp_dims: tuple[int, ...] = (32, 256)
@@ -41,8 +44,12 @@ class DPU3RConfig(PointCloudDiffusionConfig):
     reconstruction: str = "per_point"
     lambda_recon: float = 1.0
     lambda_noise: float = 1.0
+    global_projection: int | None = None
 
     def __post_init__(self):
         super().__post_init__()
         if self.reconstruction not in RECONSTRUCTIONS:
             raise ValueError(f"--policy.reconstruction={self.reconstruction!r}; expected one of {RECONSTRUCTIONS}")
+        if self.global_projection is not None and self.global_projection < 1:
+            raise ValueError(f"--policy.global_projection={self.global_projection}; expected null (f^g as it is) "
+                             "or a feature size >= 1")

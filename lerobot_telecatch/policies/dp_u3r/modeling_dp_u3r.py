@@ -15,4 +15,5 @@ class DPU3RPolicy(PointCloudDiffusionPolicy):
     def make_encoder(cls, config: DPU3RConfig) -> U3REncoder:
         return U3REncoder(dims=tuple(config.point_mlp_dims), noise_std=config.point_noise_std,
                           n_heads=config.attention_heads, recon_hidden=config.recon_hidden,
-                          recon_points=config.recon_points, reconstruction=config.reconstruction)
+                          recon_points=config.recon_points, reconstruction=config.reconstruction,
+                          projection_dim=config.global_projection)

@@ -35,11 +35,14 @@ def palm_state_index(env_state_dim: int) -> int:
     24 tracked, 18 none; ``env_state_names``); one clear error for any other size."""
     from lerobot_env_telecatch.object_state import OBJECT_STATE_MODES, env_state_names
 
-    layouts = {len(env_state_names(m)): env_state_names(m) for m in OBJECT_STATE_MODES}
-    if env_state_dim not in layouts:
+    from .runtime import setting_of_size
+
+    setting = setting_of_size(env_state_dim)
+    if setting is None:
+        sizes = sorted(len(env_state_names(m)) for m in OBJECT_STATE_MODES)
         raise ValueError(f"--policy.cloud_frame=palm reads the palm from observation.environment_state, whose "
-                         f"size {env_state_dim} is none of the env's layouts {sorted(layouts)}")
-    names = layouts[env_state_dim]
+                         f"size {env_state_dim} is none of the env's layouts {sizes}")
+    names = env_state_names(setting)
     start = names.index(PALM_NAMES[0])
     assert tuple(names[start:start + 3]) == PALM_NAMES
     return start

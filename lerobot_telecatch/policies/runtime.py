@@ -40,13 +40,18 @@ def object_state_of(input_features: dict) -> str:
     """The ``object_state`` setting a policy was trained in, from its ``observation.environment_state``
     input size (31 privileged, 24 tracked, 18 none). No such input, or a size of none of them (a policy of
     another dataset): privileged, the env's default, where a wrong size then fails in the policy itself."""
-    from lerobot_env_telecatch.object_state import OBJECT_STATE_MODES, env_state_names
-
     feature = input_features.get(OBS_ENV_STATE)
     if feature is None:
         return "privileged"
-    by_size = {len(env_state_names(m)): m for m in OBJECT_STATE_MODES}
-    return by_size.get(int(feature.shape[0]), "privileged")
+    return setting_of_size(int(feature.shape[0])) or "privileged"
+
+
+def setting_of_size(env_state_dim: int) -> str | None:
+    """The ``object_state`` setting whose ``environment_state`` has this many values (the env's layouts,
+    ``env_state_names``: 31 privileged, 24 tracked, 18 none), None for any other size."""
+    from lerobot_env_telecatch.object_state import OBJECT_STATE_MODES, env_state_names
+
+    return {len(env_state_names(m)): m for m in OBJECT_STATE_MODES}.get(env_state_dim)
 
 
 def register_policy_types() -> None:

@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import gzip
 import json
-import math
 import sys
 from pathlib import Path
+
+from lerobot_telecatch.stats import mcnemar_exact, paired_outcomes
 
 HERE = Path(__file__).resolve().parent
 POLICIES = ("DP", "DP3", "DP-U3R", "DP-U3R palm", "DP3 palm")   # eval-teleop labels "policy:<name>"
@@ -42,12 +43,8 @@ def load(evals: Path, objects: str) -> tuple[dict, dict]:
 
 def mcnemar(a: dict, b: dict) -> tuple[int, int, float]:
     """(a caught / b dropped, b caught / a dropped, exact two-sided p) on the shared throws."""
-    shared = sorted(set(a) & set(b))
-    n01 = sum(a[k] and not b[k] for k in shared)
-    n10 = sum(b[k] and not a[k] for k in shared)
-    n = n01 + n10
-    tail = sum(math.comb(n, i) for i in range(min(n01, n10) + 1)) / 2 ** n if n else 1.0
-    return n01, n10, min(1.0, 2 * tail)
+    _, only_a, only_b = paired_outcomes(a, b)
+    return only_a, only_b, mcnemar_exact(only_a, only_b)
 
 
 def p_text(p: float) -> str:

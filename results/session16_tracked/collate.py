@@ -105,9 +105,9 @@ MSE_RUNS = {"DP": "/dp/", "DP3": "/dp3/", "DP-U3R": "/dpu3r_world/", "DP-U3R pal
             "DP3 palm": "/dp3_palm/"}  # eval-mse rows by their checkpoint folder
 
 
-def mse_ordering(rep: dict) -> dict:
+def mse_ordering(rep: dict, runs: dict | None = None) -> dict:
     """Per metric and DP-U3R row: on how many objects DP > DP3 > that DP-U3R (issue 14's Table 2 target)."""
-    by_name = {name: next(p for p in rep["policies"].values() if part in p["path"]) for name, part in MSE_RUNS.items()
+    by_name = {name: next(p for p in rep["policies"].values() if part in p["path"]) for name, part in (runs or MSE_RUNS).items()
                if any(part in p["path"] for p in rep["policies"].values())}
     out = {}
     for u3r in ("DP-U3R", "DP-U3R palm"):

@@ -32,9 +32,9 @@ MSE_RUNS = {"DP": "/p_dp/", "DP3": "/p_dp3/", "DP-U3R": "/p_dpu3r_world/", "DP-U
             "DP3 palm": "/p_dp3_palm/"}  # eval-mse rows by their checkpoint folder
 
 
-def same_throws(objects: str) -> None:
+def same_throws(settings: dict, objects: str) -> None:
     keys = set()
-    for folder in (f for folders in SETTINGS.values() for f in folders):
+    for folder in (f for folders in settings.values() for f in folders):
         for path in folder.glob(f"*_{objects}/results.json"):
             c = json.loads(path.read_text())["config"]
             keys.add((c["hand"], c["seed"], c["trials"], c["operator"], tuple(c["objects"])))
@@ -53,7 +53,7 @@ def load_setting(folders: list[Path], objects: str) -> tuple[dict, dict]:
 
 def setting_lines(loaded: dict) -> list[str]:
     """Per backbone: its success in each setting, and privileged - tracked, tracked - none paired on the same throws."""
-    have = [s for s in SETTINGS if loaded[s][0]]
+    have = [s for s, (methods, _) in loaded.items() if methods]
     lines = ["| backbone | " + " | ".join(have) + " | privileged - tracked (paired) | tracked - none (paired) |",
              "|---" * (len(have) + 3) + "|"]
     for name in s16.POLICIES:
@@ -91,8 +91,7 @@ def mse_section() -> tuple[list[str], dict]:
     if not path.exists():
         return [], {}
     rep = json.loads(path.read_text())
-    s16.MSE_RUNS = MSE_RUNS
-    order = s16.mse_ordering(rep)
+    order = s16.mse_ordering(rep, MSE_RUNS)
     lines = ["### Table 2 (privileged, held-out episodes 500-599)\n", (HERE / "mse" / "mse.md").read_text(), "",
              "DP > DP3 > DP-U3R (issue 14: >= 8 of 10 objects), per metric:", ""]
     return lines + [f"- {k}: {v['objects_ordered']} of {v['of']}" for k, v in order.items()] + [""], order
@@ -109,7 +108,7 @@ def plot(rates: dict, out: Path, hand: str = "ShadowHand") -> None:
     panels = sorted({objects for _, objects in rates}, key=("train", "unseen").index)
     fig, axes = plt.subplots(1, len(panels), figsize=(7 * len(panels), 4.5), squeeze=False)
     for ax, objects in zip(axes[0], panels):
-        settings = [s for s in SETTINGS if (s, objects) in rates]
+        settings = [s for s, o in rates if o == objects]
         width = 0.8 / len(settings)
         for i, setting in enumerate(settings):
             vals = [rates[(setting, objects)].get(n) for n in names]
@@ -130,17 +129,15 @@ def plot(rates: dict, out: Path, hand: str = "ShadowHand") -> None:
 
 def main(tag: str = "") -> None:
     """``tag`` ``linker16``: that hand's privileged runs beside session 16's tracked ones (no Table 2 / probes)."""
-    global SETTINGS
-    if tag:
-        SETTINGS = LINKER16
+    settings = LINKER16 if tag else SETTINGS
     suffix = f"_{tag}" if tag else ""
     parts, summary, rates = [], {"targets": {}, "settings": {}}, {}
     for objects in ("train", "unseen"):
-        same_throws(objects)
-        loaded = {setting: load_setting(folders, objects) for setting, folders in SETTINGS.items()}
+        same_throws(settings, objects)
+        loaded = {setting: load_setting(folders, objects) for setting, folders in settings.items()}
         if not loaded["privileged"][0]:
             continue
-        for setting in SETTINGS:
+        for setting in settings:
             methods, outcomes = loaded[setting]
             if not methods:
                 continue

@@ -104,16 +104,13 @@ def complete_seeds(rows: dict) -> tuple:
 
 
 def judge_pooled(pools: dict, u3r: str) -> dict:
-    """Issue 14's success target on the pooled trainings: >= DP + 10 with separated intervals, >= DP3."""
-    if not all(n in pools for n in (u3r, "DP", "DP3")):
-        return {}
-    m, dp, dp3 = pools[u3r], pools["DP"], pools["DP3"]
-    out = {"rate": m["rate"], "vs_dp_points": 100 * (m["rate"] - dp["rate"]),
-           "separated_from_dp": m["ci95_low"] > dp["ci95_high"], "vs_dp3_points": 100 * (m["rate"] - dp3["rate"])}
-    out["met"] = out["vs_dp_points"] >= 10 and out["separated_from_dp"] and out["vs_dp3_points"] >= 0
-    for other in (n for n in ("DP", "DP3", "DP-U3R", "DP3 palm") if n in pools and n != u3r):
-        # paired on (training seed, throw): each training with the same seed's training of the other backbone
-        out[f"paired_{other}"] = s16.mcnemar(m["outcomes"], pools[other]["outcomes"])
+    """Issue 14's success target (session 16's ``judge``) on the pooled trainings, plus the paired test with DP3
+    palm; pairs are (training seed, throw): each training with the same seed's training of the other backbone."""
+    methods = {f"policy:{n}": {"mean": p} for n, p in pools.items()}
+    outcomes = {f"policy:{n}": p["outcomes"] for n, p in pools.items()}
+    out = s16.judge(methods, outcomes, u3r)
+    if out and "DP3 palm" in pools:
+        out["paired_DP3 palm"] = s16.mcnemar(outcomes[f"policy:{u3r}"], outcomes["policy:DP3 palm"])
     return out
 
 
@@ -135,13 +132,12 @@ def tracked_section() -> tuple[list[str], dict]:
             parts += [line.replace("%, vs DP", "% (pooled trainings), vs DP", 1) for line in s16.verdict_lines(u3r, j)]
             summary[f"tracked:{objects}:{u3r}:pooled"] = j
             for seed in (s for s in seeds if s != 1000):   # each later training alone (seed 1000: session 16's)
-                tag = f" seed {seed}"
                 methods = {f"policy:{n}": rows[n][seed][0] for n in rows}
                 outcomes = {f"policy:{n}": rows[n][seed][1] for n in rows}
                 j1 = s16.judge(methods, outcomes, u3r)
                 parts.append(f"  - seed {seed} alone: {100 * j1['rate']:.1f}%, vs DP {j1['vs_dp_points']:+.1f}, "
                              f"vs DP3 {j1['vs_dp3_points']:+.1f}: target {'met' if j1['met'] else 'MISSED'}")
-                summary[f"tracked:{objects}:{u3r}:{tag.strip()}"] = j1
+                summary[f"tracked:{objects}:{u3r}:seed {seed}"] = j1
         parts.append("")
         summary[f"tracked:{objects}:seeds_pooled"] = list(seeds)
         summary[f"tracked:{objects}:pools"] = {n: {k: v for k, v in p.items() if k != "outcomes"} for n, p in pools.items()}

@@ -199,31 +199,15 @@ def mse_section() -> tuple[list[str], dict]:
     return lines + [f"- {k}: {v['objects_ordered']} of {v['of']}" for k, v in order.items()] + [""], order
 
 
-def plot_seeds(out: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(13, 4.5))
-    for ax, objects in zip(axes, ("train", "unseen")):
-        rows = seed_rows(objects)
-        names = [n for n in s16.POLICIES if n in rows]
-        width = 0.8 / len(TRACKED_SEEDS)
-        for i, seed in enumerate(TRACKED_SEEDS):
-            vals = [rows[n][seed][0]["mean"] if seed in rows[n] else None for n in names]
-            xs = [j + (i - (len(TRACKED_SEEDS) - 1) / 2) * width for j in range(len(names))]
-            err = [[100 * (v["rate"] - v["ci95_low"]) if v else 0 for v in vals],
-                   [100 * (v["ci95_high"] - v["rate"]) if v else 0 for v in vals]]
-            ax.bar(xs, [100 * v["rate"] if v else 0 for v in vals], width, yerr=err, capsize=3,
-                   label=f"training seed {seed}")
-        ax.set_xticks(range(len(names)), names, rotation=20, ha="right")
-        ax.set_ylim(0, 110)
-        ax.set_title(f"ShadowHand tracked, {objects} objects (throws seed 200)")
-        ax.set_ylabel("success % (Wilson 95% CI)")
-        ax.legend(loc="upper left")
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
+def seed_rates() -> dict:
+    """{(f"seed <n>", objects): {backbone: mean}}: the tracked rows by training, in the shape of
+    session 17's ``plot`` (one bar group per training instead of per setting)."""
+    rates = {}
+    for objects in ("train", "unseen"):
+        for name, runs in seed_rows(objects).items():
+            for seed, (result, _) in runs.items():
+                rates.setdefault((f"seed {seed}", objects), {})[name] = result["mean"]
+    return rates
 
 
 def main() -> None:
@@ -235,7 +219,7 @@ def main() -> None:
     parts = tracked + telecatch + l16 + mse
     (HERE / "tables.md").write_text("\n".join(parts) + "\n")
     (HERE / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
-    plot_seeds(HERE / "success_by_training_seed.png")
+    s17.plot(seed_rates(), HERE / "success_by_training_seed.png", "ShadowHand tracked")
     if rates:
         s17.plot(rates, HERE / "success_by_setting_linker16.png", "linker16")
     print("\n".join(parts))

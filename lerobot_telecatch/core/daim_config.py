@@ -51,7 +51,9 @@ class DAIMConfig:
       1 + drops) posterior (``arm_seed``'s random stream), and the arm with the most say whose draw is within
       ``say_margin`` of the best draw runs (0: plain Thompson sampling, the catch rate alone). The episode's
       outcome, judged by the hook itself (the object ``is_secure`` at the last control tick it saw), updates
-      the arm's posterior at the next ``policy.reset()``. The state lasts for the handle's life (a session),
+      the arm's posterior at the next ``policy.reset()``. With ``say_budget`` (session 19) it explores
+      conservatively: an arm with more say runs only while the session keeps ``1 - say_budget`` of the first
+      arm's catch rate (``adaptive_arms``). The state lasts for the handle's life (a session),
       not an episode; setting a new config starts it again.
 
     reference_clip (any mixer; None = the paper, unclipped): the reference, once mapped into the policy's
@@ -86,6 +88,8 @@ class DAIMConfig:
     arms: str = "none|daim|daim:beta_v=1"  # adaptive: the mixer specs it chooses among, "|"-separated, ";" inside one
     arm_seed: int = 0                # adaptive: the seed of its Thompson-sampling stream
     say_margin: float = 0.02         # adaptive: catch rate an arm with more say may give up against the best draw
+    say_budget: float | None = None  # adaptive: share of the first arm's catches the session may give up in all
+                                     # (conservative exploration); None = unbounded (session 15)
 
     def __post_init__(self) -> None:
         if self.mixer not in MIXERS:
@@ -116,6 +120,8 @@ class DAIMConfig:
             raise ValueError(f"switch_step_fraction={self.switch_step_fraction}; expected a fraction in [0, 1]")
         if not 0.0 <= self.say_margin < 1.0:
             raise ValueError(f"say_margin={self.say_margin}; expected a catch-rate margin in [0, 1)")
+        if self.say_budget is not None and not 0.0 <= self.say_budget < 1.0:
+            raise ValueError(f"say_budget={self.say_budget}; expected a share of catches in [0, 1) or None")
         if self.mixer == "adaptive":
             arm_configs(self)  # one clear error for a bad arm list, at construction
 
@@ -135,7 +141,7 @@ def arm_configs(cfg: DAIMConfig) -> list[DAIMConfig]:
     if len(specs) < 2 or not all(specs):
         raise ValueError(f"arms={cfg.arms!r}; expected at least two mixer specs separated by '|', e.g. "
                          "'none|daim|daim:beta_v=1'")
-    inherited = {k: v for k, v in asdict(cfg).items() if k not in ("mixer", "arms")}  # (arm_seed, say_margin: unused)
+    inherited = {k: v for k, v in asdict(cfg).items() if k not in ("mixer", "arms")}  # (arm_seed, say_*: unused)
     out = []
     for spec in specs:
         if spec.partition(":")[0] == "adaptive":

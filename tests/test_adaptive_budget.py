@@ -2,12 +2,12 @@
 the budget test on hand-worked numbers, the fall-back from the drawn arm to arms with less say, and in a
 simulated Bernoulli world the session's catches against its first arm's with and without the budget."""
 import math
-import random
 
 import pytest
 
 from lerobot_telecatch.core.daim_config import DAIMConfig, parse_mixer_spec
 from lerobot_telecatch.daim.adaptive_arms import AdaptiveArms, ThompsonArms, pessimistic_rate, within_budget
+from test_adaptive_mixer import _session
 
 
 def test_the_pessimistic_rate_is_the_posterior_mean_less_one_deviation():
@@ -43,16 +43,9 @@ def test_an_arm_the_budget_cannot_afford_gives_way_to_the_next_with_less_say():
 
 def _deficit_and_share(rates, budget, seeds=40, n=300, margin=0.02):
     """Mean points of expected catches below always running arm 0, and the share of the last arm."""
-    deficits, shares = [], []
-    for seed in range(seeds):
-        world, bandit, picks = random.Random(100 + seed), ThompsonArms(len(rates), seed=seed), []
-        for _ in range(n):
-            arm = bandit.choose(margin, budget)
-            picks.append(arm)
-            bandit.update(arm, [world.random() < rates[arm]])
-        deficits.append(100 * sum(rates[0] - rates[a] for a in picks) / n)
-        shares.append(picks.count(len(rates) - 1) / n)
-    return sum(deficits) / seeds, sum(shares) / seeds
+    sessions = [_session(rates, margin, seed, n, budget) for seed in range(seeds)]
+    deficit = sum(100 * sum(rates[0] - rates[a] for a in picks) / n for picks in sessions) / seeds
+    return deficit, sum(picks.count(len(rates) - 1) / n for picks in sessions) / seeds
 
 
 def test_the_budget_bounds_what_exploring_bad_arms_costs_and_keeps_the_say_of_good_ones():

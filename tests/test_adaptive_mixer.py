@@ -60,11 +60,11 @@ def test_the_margin_runs_the_arm_with_the_most_say_within_it_of_the_best_draw():
     assert ThompsonArms(3, seed=7).choose(0.99) == 2     # a margin of ~1: always the most say
 
 
-def _session(rates, margin, seed, n=300):
+def _session(rates, margin, seed, n=300, budget=None):
     """The arms a bandit runs over n episodes of a Bernoulli world with these catch rates."""
     world, bandit, picks = random.Random(100 + seed), ThompsonArms(len(rates), seed=seed), []
     for _ in range(n):
-        arm = bandit.choose(margin)
+        arm = bandit.choose(margin, budget)
         picks.append(arm)
         bandit.update(arm, [world.random() < rates[arm]])
     return picks

@@ -10,8 +10,9 @@ flag: the object ``is_secure`` in the hand at the last control tick of the episo
 ``random.Random``, so the same outcomes give the same arms in any run.
 
 With a ``say_budget`` (session 19) the exploration is conservative (Wu et al. 2016, "Conservative bandits"):
-the session may cost at most that share of what its first arm (the least say: the policy alone) would have
-caught. The drawn arm runs only if the catches so far plus the arm's pessimistic estimate for the next
+the session is to give up at most that share of what its first arm (the least say: the policy alone) would
+have caught, as far as the session's own estimates tell (a bound on the expectation, not on every session).
+The drawn arm runs only if the catches so far plus the arm's pessimistic estimate for the next
 episode (posterior mean less one posterior standard deviation) reach ``(1 - say_budget)`` times the first
 arm's posterior mean over every episode so far and the next; else the arm with the next less say is tried,
 down to the first, which always runs. Without it (None) an arm that catches half as often is still tried on

@@ -1,5 +1,5 @@
 """One of two queue workers: claims the next unclaimed job of jobs.txt (or argv[2]) (an O_EXCL marker file) and runs
-`telecatch eval-teleop` with OMP_NUM_THREADS=1; logs to RUN/logs/<name>.log, outputs to RUN/evals/<name>."""
+`telecatch eval-teleop` with OMP_NUM_THREADS=1 (SEED=400 for the second throw set); logs to RUN/logs/<name>.log, outputs to RUN/evals/<name>."""
 import os
 import subprocess
 import sys
@@ -7,9 +7,10 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).parent
-RUN = Path("/work/s19/run")  # claims, logs and eval outputs (the small result files are copied to ../evals after)
+SEED = os.environ.get("SEED", "300")  # PROTOCOL.md: 300 the headline, 400 the second throw set (section 6)
+RUN = Path("/work/s19/run" if SEED == "300" else f"/work/s19/run{SEED}")  # claims, logs and eval outputs (the small result files are copied to ../evals after)
 TC = "/work/main/.venv/bin/telecatch"
-COMMON = ["--objects=[train]", "--trials=30", "--seed=300", "--intent=lift", "--n_action_steps=1", "--torch_threads=1"]
+COMMON = ["--objects=[train]", "--trials=30", f"--seed={SEED}", "--intent=lift", "--n_action_steps=1", "--torch_threads=1"]
 env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 (RUN / "claims").mkdir(exist_ok=True)
 queue = RUN / "logs" / "queue.log"

@@ -8,7 +8,6 @@ third of the session, its judgement against the env's success flag).
 """
 from __future__ import annotations
 
-import gzip
 import importlib.util
 import json
 import sys
@@ -30,9 +29,7 @@ collate.ROWS[:] = [r for r in collate.ROWS if r[0] not in (f"handover:{P}", f"gu
 def adaptive_episodes(evals: Path, run: str) -> list[dict]:
     """The adaptive row's episodes of one run, in the order they ran."""
     for part in sorted(evals.glob(f"{run}_*")):
-        text = gzip.decompress((part / "episodes.jsonl.gz").read_bytes()).decode()
-        rows = [json.loads(line) for line in text.splitlines()]
-        rows = [r for r in rows if r["method"] == ADAPTIVE]
+        rows = [r for r in collate.episode_rows(part) if r["method"] == ADAPTIVE]
         if rows:
             return rows
     return []

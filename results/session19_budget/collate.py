@@ -8,7 +8,6 @@ session 9's tables code): per-profile tables, the target checks for both `adapti
 """
 from __future__ import annotations
 
-import gzip
 import importlib.util
 import json
 import sys
@@ -27,16 +26,14 @@ collate.ROWS.append((BUDGET, "`adaptive` say_budget = 0.02 (ours, session 19)"))
 LABELS = {s15.ADAPTIVE: "adaptive", BUDGET: "adaptive say_budget=0.02"}
 
 
+def run_episodes(evals: Path, run: str) -> list[dict]:
+    """Every episode of one run's parts (a method runs in one part, in the order it ran)."""
+    return [r for part in sorted(evals.glob(f"{run}_*")) for r in collate.episode_rows(part)]
+
+
 def episodes_of(evals: Path, run: str, method: str) -> list[dict]:
     """One method's episodes of one run, in the order they ran."""
-    for part in sorted(evals.glob(f"{run}_*")):
-        path = part / "episodes.jsonl"
-        text = path.read_text() if path.exists() else gzip.decompress((part / "episodes.jsonl.gz").read_bytes()).decode()
-        rows = [json.loads(line.replace("NaN", "null")) for line in text.splitlines()]
-        rows = [r for r in rows if r["method"] == method]
-        if rows:
-            return rows
-    return []
+    return [r for r in run_episodes(evals, run) if r["method"] == method]
 
 
 def budget_lines(run: str, outcomes: dict) -> tuple[list[str], dict | None]:

@@ -7,11 +7,11 @@
 """
 from __future__ import annotations
 
-import gzip
 import json
 import sys
 from pathlib import Path
 
+from collate import run_episodes  # this folder's collate (session 9's episode reader)
 from lerobot_telecatch.stats import mcnemar_exact, paired_outcomes, wilson_interval
 
 P = "DP-U3R"
@@ -20,15 +20,6 @@ ADAPTIVE, BUDGET = f"adaptive:{P}", f"adaptive:say_budget=0.02:{P}"
 ROWS = [("Still hand", "still hand"), ("Fixed-time grasp", "fixed-time grasp"), (PURE, "Tele-Pure"),
         (ALONE, "DP-U3R alone"), (DAIM, "`daim`"), (ADAPTIVE, "`adaptive` (s15)"),
         (BUDGET, "`adaptive` say_budget = 0.02")]
-
-
-def episodes(evals: Path, run: str) -> list[dict]:
-    """Every episode of one profile's parts in one throw set."""
-    out = []
-    for part in sorted(evals.glob(f"{run}_*")):
-        text = gzip.decompress((part / "episodes.jsonl.gz").read_bytes()).decode()
-        out += [json.loads(line.replace("NaN", "null")) for line in text.splitlines()]
-    return out
 
 
 def mean_of(rows: list[dict], key: str) -> float | None:
@@ -73,7 +64,7 @@ def main(first: str, second: str, out: str) -> None:
             + " | **budget** [95% CI] | vs max | hold / alone | intent / alone | only budget / only s15 caught |")
     lines, summary = [], {}
     for run in runs:
-        rows = episodes(Path(first), run) + episodes(Path(second), run)
+        rows = run_episodes(Path(first), run) + run_episodes(Path(second), run)
         more, summary[run] = profile_lines(run, rows)
         lines += more
     n = sorted({c for s in summary.values() for c in s["n"].values()})

@@ -25,6 +25,15 @@ ROWS = [("Still hand", "Still hand"), ("Fixed-time grasp", "Fixed-time grasp"), 
         (f"daim:{POLICY}:beta_v=1", "`daim` beta_v = 1"), (f"daim:{POLICY}:beta_v=20", "`daim` beta_v = 20")]
 
 
+def episode_rows(part: Path) -> list[dict]:
+    """One eval-teleop output folder's episodes: ``episodes.jsonl`` as written, else the committed, slim
+    ``episodes.jsonl.gz`` (NaN read as None)."""
+    episodes = part / "episodes.jsonl"
+    text = (episodes.read_text() if episodes.exists()
+            else gzip.decompress((part / "episodes.jsonl.gz").read_bytes()).decode())
+    return [json.loads(line.replace("NaN", "null")) for line in text.splitlines()]
+
+
 def load_run(evals: Path, run: str) -> tuple[dict, dict]:
     """(results with every part's methods merged, {method: {(object, seed): success}}) of one run."""
     results, outcomes = None, {}
@@ -35,11 +44,7 @@ def load_run(evals: Path, run: str) -> tuple[dict, dict]:
         else:  # a method in two parts (a secondary n = 100 row re-run at n = 300): the larger run's
             results["methods"].update({k: m for k, m in r["methods"].items() if k not in results["methods"]
                                        or m["mean"]["trials"] > results["methods"][k]["mean"]["trials"]})
-        episodes = part / "episodes.jsonl"
-        text = (episodes.read_text() if episodes.exists()
-                else gzip.decompress((part / "episodes.jsonl.gz").read_bytes()).decode())  # the committed, slim copy
-        for line in text.splitlines():
-            row = json.loads(line.replace("NaN", "null"))
+        for row in episode_rows(part):
             seen = outcomes.setdefault(row["method"], {})
             throw = (row["object"], row["seed"])
             if throw in seen and seen[throw] != bool(row["success"]):  # the same throw must give the same catch
